@@ -23,7 +23,7 @@
 #[path = "floor/thesis.rs"]
 mod thesis;
 
-use gearc::compile::CompiledModel;
+use gearc::compile::{Backend, CompiledModel};
 use gearc::lang::LoadOptions;
 use gearc::model::InstanceModel;
 use gearc::signal::{amplitude_at, Indicators};
@@ -170,6 +170,18 @@ impl Rng {
 
 fn bench_evals() {
     let p = prepare(Path::new(THESIS), Some("1"), 3.0);
+    let interp = {
+        let q = gearc::pipeline::prepare(
+            Path::new(THESIS),
+            &LoadOptions {
+                case: Some("1".into()),
+                ..LoadOptions::default()
+            },
+        )
+        .expect("the thesis model prepares");
+        CompiledModel::with_backend(q.system, Backend::Interpreter)
+    };
+    assert_eq!(p.compiled.backend(), Backend::Native);
     let mut floor = ThesisFloor::from_instance(&p.model);
     let perm: Vec<usize> = coord_names()
         .iter()
@@ -190,7 +202,6 @@ fn bench_evals() {
             (0.1 + k as f64 * 2.4e-6, yf, yg)
         })
         .collect();
-    let mut ev = p.compiled.evaluator();
     let mut out = vec![0.0; 2 * N];
     let mut jac = vec![0.0; 4 * N * N];
     let reps = 200;
@@ -203,14 +214,19 @@ fn bench_evals() {
         }
         (reps * states.len()) as f64 / median(v)
     };
-    let tape_rhs = time(&mut || {
-        for _ in 0..reps {
-            for (t, _, y) in &states {
-                p.compiled.rhs(&mut ev, *t, y, &[], false, &mut out);
-                std::hint::black_box(&out);
+    let mut rhs_rate = |m: &CompiledModel| {
+        let mut ev = m.evaluator();
+        time(&mut || {
+            for _ in 0..reps {
+                for (t, _, y) in &states {
+                    m.rhs(&mut ev, *t, y, &[], false, &mut out);
+                    std::hint::black_box(&out);
+                }
             }
-        }
-    });
+        })
+    };
+    let native_rhs = rhs_rate(&p.compiled);
+    let interp_rhs = rhs_rate(&interp);
     let floor_rhs = time(&mut || {
         for _ in 0..reps {
             for (t, y, _) in &states {
@@ -219,16 +235,20 @@ fn bench_evals() {
             }
         }
     });
-    let tape_jac = time(&mut || {
-        for _ in 0..reps {
-            for (t, _, y) in &states {
-                jac.fill(0.0);
-                p.compiled
-                    .jacobian(&mut ev, *t, y, &[], false, |r, c, v| jac[r + 2 * N * c] = v);
-                std::hint::black_box(&jac);
+    let mut jac_rate = |m: &CompiledModel| {
+        let mut ev = m.evaluator();
+        time(&mut || {
+            for _ in 0..reps {
+                for (t, _, y) in &states {
+                    jac.fill(0.0);
+                    m.jacobian(&mut ev, *t, y, &[], false, |r, c, v| jac[r + 2 * N * c] = v);
+                    std::hint::black_box(&jac);
+                }
             }
-        }
-    });
+        })
+    };
+    let native_jac = jac_rate(&p.compiled);
+    let interp_jac = jac_rate(&interp);
     let floor_jac = time(&mut || {
         for _ in 0..reps {
             for (t, _, _) in &states {
@@ -240,20 +260,23 @@ fn bench_evals() {
     });
     let (rl, jl) = p.compiled.tape_sizes();
     println!("tape sizes: rhs {rl} instructions, jacobian {jl} instructions");
-    println!("| evaluation | gearc tape (1/s) | hand-written (1/s) | tape / hand-written time |");
-    println!("|---|---|---|---|");
-    println!(
-        "| RHS | {:.3e} | {:.3e} | {:.2} |",
-        tape_rhs,
-        floor_rhs,
-        floor_rhs / tape_rhs
-    );
-    println!(
-        "| Jacobian (dense 42 x 42 fill) | {:.3e} | {:.3e} | {:.2} |",
-        tape_jac,
-        floor_jac,
-        floor_jac / tape_jac
-    );
+    println!("| evaluation | hand-written (1/s) | gearc native (1/s) | native / hand-written time | gearc interpreter (1/s) | interpreter / hand-written time |");
+    println!("|---|---|---|---|---|---|");
+    for (what, f, n, i) in [
+        ("RHS", floor_rhs, native_rhs, interp_rhs),
+        (
+            "Jacobian (dense 42 x 42 fill)",
+            floor_jac,
+            native_jac,
+            interp_jac,
+        ),
+    ] {
+        println!(
+            "| {what} | {f:.3e} | {n:.3e} | {:.2} | {i:.3e} | {:.2} |",
+            f / n,
+            f / i
+        );
+    }
 }
 
 // ------------------------------------------------------------------ thesis

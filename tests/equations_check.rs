@@ -3,7 +3,7 @@
 //! equations term by term against thesis eqs. 3.8-3.10, 3.14-3.23 (with the documented
 //! change of planet coordinates); and a snapshot of `gearc equations`.
 
-use gearc::compile::CompiledModel;
+use gearc::compile::{Backend, CompiledModel};
 use gearc::lang::LoadOptions;
 use gearc::model::{InstanceModel, MeshKind};
 use gearc::pipeline::prepare;
@@ -36,6 +36,50 @@ impl Rng {
         self.0 ^= self.0 >> 7;
         self.0 ^= self.0 << 17;
         (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
+
+/// The native code must compute exactly what the interpreter computes (the same IEEE
+/// operations in the same order), for every tape of every shipped model, in every
+/// contact mode, with and without the mean tables.
+#[test]
+fn native_code_equals_the_interpreter_on_every_model() {
+    for path in shipped_models() {
+        let load = || prepare(&path, &LoadOptions::default()).unwrap().system;
+        let native = CompiledModel::new(load());
+        assert_eq!(native.backend(), Backend::Native, "{}", path.display());
+        let interp = CompiledModel::with_backend(load(), Backend::Interpreter);
+        let n = native.state_len();
+        let (mut en, mut ei) = (native.evaluator(), interp.evaluator());
+        let mut rng = Rng(0x2545f4914f6cdd1d);
+        for k in 0..200 {
+            let y: Vec<f64> = (0..n)
+                .map(|i| if i < native.n { 2e-4 } else { 1e-2 } * rng.next())
+                .collect();
+            let t = 0.05 * (rng.next() + 1.0);
+            // Latched open, latched closed, and decided by the guard.
+            let modes = vec![[0, 1, gearc::symbolic::MODE_DIRECT][k % 3]; native.num_switches()];
+            let mean = k % 5 == 0;
+            let mut a = vec![0.0; n];
+            let mut b = vec![0.0; n];
+            native.rhs(&mut en, t, &y, &modes, mean, &mut a);
+            interp.rhs(&mut ei, t, &y, &modes, mean, &mut b);
+            assert_eq!(a, b, "rhs of {} at t = {t}", path.display());
+            let (mut ja, mut jb) = (Vec::new(), Vec::new());
+            native.jacobian(&mut en, t, &y, &modes, mean, |r, c, v| ja.push((r, c, v)));
+            interp.jacobian(&mut ei, t, &y, &modes, mean, |r, c, v| jb.push((r, c, v)));
+            assert_eq!(ja, jb, "jacobian of {}", path.display());
+            let mut ga = vec![0.0; native.num_switches()];
+            let mut gb = ga.clone();
+            native.roots(&mut en, t, &y, &mut ga);
+            interp.roots(&mut ei, t, &y, &mut gb);
+            assert_eq!(ga, gb, "roots of {}", path.display());
+            let mut oa = vec![0.0; native.outputs.len()];
+            let mut ob = oa.clone();
+            native.outputs(&mut en, t, &y, &modes, &mut oa);
+            interp.outputs(&mut ei, t, &y, &modes, &mut ob);
+            assert_eq!(oa, ob, "outputs of {}", path.display());
+        }
     }
 }
 

@@ -69,6 +69,8 @@ pub struct Summary {
     pub stats: RunStats,
     /// Seconds to load, assemble and compile.
     pub compile_time: f64,
+    /// How the equations were evaluated (native code or the interpreter).
+    pub backend: crate::compile::Backend,
     /// The error that stopped the run early, if any.
     pub error: Option<String>,
 }

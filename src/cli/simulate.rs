@@ -3,6 +3,7 @@
 
 use super::{quantity, ModelArgs, Outcome};
 use crate::analysis::Summary;
+use crate::compile::Backend;
 use crate::output::{write_arrow_ipc, write_csv, Column};
 use crate::simulate::{Init, LinearSolver, SimOptions, SimResult};
 use clap::{Args, ValueEnum};
@@ -27,6 +28,16 @@ pub enum LinearSolverArg {
     Structured,
     /// 2n x 2n dense LU.
     Dense,
+}
+
+/// How the equations are evaluated, on the command line.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum BackendArg {
+    /// Machine code generated when the model is compiled (default).
+    Native,
+    /// The register-tape interpreter: about 2x slower evaluations, the reference the
+    /// native code is tested against.
+    Interpreter,
 }
 
 /// Arguments of `gearc simulate`.
@@ -58,6 +69,9 @@ pub struct SimulateArgs {
     /// Newton linear solver.
     #[arg(long, value_enum, default_value = "structured")]
     linear_solver: LinearSolverArg,
+    /// How the equations are evaluated.
+    #[arg(long, value_enum, default_value = "native")]
+    backend: BackendArg,
     /// Output folder; default: `out/<model>` (plus `-case<N>`).
     #[arg(short = 'o', long)]
     out: Option<PathBuf>,
@@ -214,6 +228,10 @@ pub fn run(a: &SimulateArgs) -> Outcome {
         linear_solver: match a.linear_solver {
             LinearSolverArg::Structured => LinearSolver::Structured,
             LinearSolverArg::Dense => LinearSolver::Dense,
+        },
+        backend: match a.backend {
+            BackendArg::Native => Backend::Native,
+            BackendArg::Interpreter => Backend::Interpreter,
         },
         ..SimOptions::default()
     };

@@ -74,7 +74,7 @@ pub fn run(
     let mesh_freqs =
         crate::analysis::distinct_frequencies(p.system.mesh_kinematics.iter().map(|k| k.frequency));
     let breakpoints = p.system.breakpoints(sim.t_end);
-    let compiled = crate::compile::CompiledModel::new(p.system);
+    let compiled = crate::compile::CompiledModel::with_backend(p.system, sim.backend);
     let compile_time = t0.elapsed().as_secs_f64();
     let result = crate::simulate::simulate(&compiled, &breakpoints, sim, progress);
     let summary = crate::analysis::Summary {
@@ -96,6 +96,7 @@ pub fn run(
         ),
         stats: result.stats.clone(),
         compile_time,
+        backend: compiled.backend(),
         error: result.error.as_ref().map(|e| e.to_string()),
     };
     Ok(Run {

@@ -74,6 +74,9 @@ pub struct SimOptions {
     pub chatter_window: f64,
     /// The Newton linear solver.
     pub linear_solver: LinearSolver,
+    /// How the equations are evaluated: used where the model is compiled for the run
+    /// ([`crate::pipeline::run`]); a model compiled by the caller keeps its own.
+    pub backend: crate::compile::Backend,
 }
 
 impl Default for SimOptions {
@@ -90,6 +93,7 @@ impl Default for SimOptions {
             chatter_events: 20,
             chatter_window: 1e-5,
             linear_solver: LinearSolver::Structured,
+            backend: crate::compile::Backend::Native,
         }
     }
 }

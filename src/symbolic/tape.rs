@@ -17,8 +17,9 @@ use super::MODE_DIRECT;
 use crate::model::Table;
 use std::collections::HashMap;
 
+/// One tape instruction (registers are indices into the register file).
 #[derive(Clone, Copy, Debug)]
-enum Instr {
+pub(super) enum Instr {
     Time {
         dst: u32,
     },
@@ -88,16 +89,16 @@ enum Instr {
 /// A compiled list of expressions, evaluated together.
 #[derive(Clone, Debug)]
 pub struct Tape {
-    instrs: Vec<Instr>,
+    pub(super) instrs: Vec<Instr>,
     /// (register, state index) of every variable, loaded before the instructions.
-    vars: Vec<(u32, u32)>,
+    pub(super) vars: Vec<(u32, u32)>,
     /// Terms (coefficient, register) of the `Lin` instructions.
-    terms: Vec<(f64, u32)>,
-    constants: Vec<(u32, f64)>,
-    outputs: Vec<u32>,
-    n_regs: usize,
+    pub(super) terms: Vec<(f64, u32)>,
+    pub(super) constants: Vec<(u32, f64)>,
+    pub(super) outputs: Vec<u32>,
+    pub(super) n_regs: usize,
     /// Table-segment hints, stored after the registers.
-    n_hints: usize,
+    pub(super) n_hints: usize,
 }
 
 /// A linear form c0 + sum c_k node_k over materialised nodes.
