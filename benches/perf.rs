@@ -10,9 +10,13 @@
 //!   dense), gearc dense and gearc structured in Case 1, and gearc dense/structured in
 //!   Case 8; the runs are interleaved, the median of `reps` is reported with x_signal's
 //!   indicators.
-//! - `work-precision [--t-end S]`: indicator errors against a tight reference (rtol
-//!   1e-8, atol 1e-11; tighter ones fail at a table jump, see docs/performance.md) for
-//!   rtol 1e-3 ... 1e-7 (atol = 1e-3 rtol), with wall time.
+//! - `work-precision [--t-end S] [--case 1,8] [--crack 0.5,0] [--set NAME=VALUE]...
+//!   [--ref-rtol R] [--min-rtol E]`: for every case and crack level (default Case 1 at
+//!   50 %, 1 s; `--set` overrides a parameter in every run), indicator errors
+//!   against a tight reference (default rtol 1e-10) for rtol 1e-3 ... 1e-E (default
+//!   E = 9; atol = 1e-3 rtol everywhere), with steps, wall time and contact events. The
+//!   indicators: RMS, kurtosis and f_m amplitude of x_signal and y_signal, the peak of
+//!   x_signal, mean and peak of the sun's displacement, mean planet-bearing deflection.
 //! - `scaling [--t-end S]`: compile time and run time per simulated second for 3, 4, 8,
 //!   16, 32 planets in one stage and 1, 2, 4, 8 chained stages (model files generated).
 //! - `export [--t-end S] [--out FILE]`: the thesis model's parameters, tables, initial
@@ -61,14 +65,31 @@ struct Prepared {
 }
 
 fn prepare(path: &Path, case: Option<&str>, t_end: f64) -> Prepared {
-    let p = gearc::pipeline::prepare(
+    prepare_load(
         path,
         &LoadOptions {
             case: case.map(String::from),
             ..LoadOptions::default()
         },
+        t_end,
     )
-    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+}
+
+/// [`prepare`] of a case with parameter overrides (as `--set name=value`).
+fn prepare_with(path: &Path, case: &str, sets: Vec<(String, String)>, t_end: f64) -> Prepared {
+    prepare_load(
+        path,
+        &LoadOptions {
+            case: Some(case.to_string()),
+            sets,
+        },
+        t_end,
+    )
+}
+
+fn prepare_load(path: &Path, load: &LoadOptions, t_end: f64) -> Prepared {
+    let p = gearc::pipeline::prepare(path, load)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let breakpoints = p.system.breakpoints(t_end);
     let fm = p
         .system
@@ -341,32 +362,159 @@ fn bench_thesis(args: &[String]) {
 
 // ------------------------------------------------------------------ work-precision
 
+/// The indicators the work-precision study compares, in table order: the thesis's
+/// condition indicators of x_signal and y_signal (RMS, kurtosis, f_m amplitude), the peak
+/// of x_signal, the sun's displacement magnitude rho_s = |(sun_x, sun_y)| (mean, peak)
+/// and the planet-bearing deflection rho_cp (mean over the planets and the record).
+const WP_INDICATORS: [&str; 10] = [
+    "x RMS",
+    "x kurtosis",
+    "x f_m amp",
+    "x peak",
+    "y RMS",
+    "y kurtosis",
+    "y f_m amp",
+    "rho_s mean",
+    "rho_s peak",
+    "rho_cp mean",
+];
+
+fn column<'a>(r: &'a SimResult, name: &str) -> &'a [f64] {
+    let k = r
+        .outputs
+        .iter()
+        .position(|(n, _)| n == name)
+        .unwrap_or_else(|| panic!("the model has no output `{name}`"));
+    &r.columns[k]
+}
+
+fn mean(x: &[f64]) -> f64 {
+    x.iter().sum::<f64>() / x.len() as f64
+}
+
+/// The values of [`WP_INDICATORS`] for one run of the thesis model.
+fn wp_indicators(r: &SimResult, rate: f64, fm: f64) -> [f64; 10] {
+    let x = indicators(column(r, "x_signal"), rate, fm);
+    let y = indicators(column(r, "y_signal"), rate, fm);
+    let peak_x = Indicators::compute(column(r, "x_signal")).peak;
+    let rho_s: Vec<f64> = column(r, "sun_x")
+        .iter()
+        .zip(column(r, "sun_y"))
+        .map(|(a, b)| a.hypot(*b))
+        .collect();
+    let rho_cp: Vec<f64> = (1..)
+        .map_while(|n| {
+            let name = format!("rho_cp[{n}]");
+            r.outputs
+                .iter()
+                .position(|(o, _)| *o == name)
+                .map(|k| mean(&r.columns[k]))
+        })
+        .collect();
+    let s = Indicators::compute(&rho_s);
+    [
+        x[0],
+        x[1],
+        x[2],
+        peak_x,
+        y[0],
+        y[1],
+        y[2],
+        s.mean,
+        s.peak,
+        mean(&rho_cp),
+    ]
+}
+
+/// Comma-separated list option, e.g. `--case 1,8`.
+fn list_arg(args: &[String], name: &str, default: &str) -> Vec<String> {
+    arg(args, name, default.to_string())
+        .split(',')
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .collect()
+}
+
+/// `work-precision`: for every case x crack level (with the `--set NAME=VALUE`
+/// overrides), a reference at `--ref-rtol` (atol =
+/// 1e-3 rtol) and then rtol 1e-3 ... 1e-`--min-rtol`, each with steps, wall time,
+/// contact events, chattering-guard releases and the relative error of every
+/// indicator of [`WP_INDICATORS`] against the reference.
 fn bench_work_precision(args: &[String]) {
-    let t_end: f64 = arg(args, "--t-end", 3.0);
+    let t_end: f64 = arg(args, "--t-end", 1.0);
+    let cases = list_arg(args, "--case", "1");
+    let cracks: Vec<f64> = list_arg(args, "--crack", "0.5")
+        .iter()
+        .map(|c| c.parse().unwrap_or_else(|_| panic!("--crack: bad number `{c}`")))
+        .collect();
+    let ref_rtol: f64 = arg(args, "--ref-rtol", 1e-10);
+    let min_exp: i32 = arg(args, "--min-rtol", 9);
+    let sets: Vec<(String, String)> = args
+        .iter()
+        .zip(args.iter().skip(1))
+        .filter(|(a, _)| *a == "--set")
+        .map(|(_, v)| {
+            let (k, v) = v
+                .split_once('=')
+                .unwrap_or_else(|| panic!("--set expects NAME=VALUE, got `{v}`"));
+            (k.to_string(), v.to_string())
+        })
+        .collect();
+    let set_text: String = sets.iter().map(|(k, v)| format!(", {k} = {v}")).collect();
     let rate = 10_000.0;
-    let p = prepare(Path::new(THESIS), Some("1"), t_end);
-    let reference = run(&p, &sim_opts(t_end, 1e-8, 1e-11, LinearSolver::Structured));
-    let ri = indicators(x_signal(&reference), rate, p.fm);
-    println!(
-        "t_end = {t_end} s; reference: rtol 1e-8, atol 1e-11, {:.2} s; RMS {:.9e}, kurtosis {:.7}, f_m amplitude {:.9e}",
-        reference.stats.wall_time, ri[0], ri[1], ri[2]
-    );
-    println!("| rtol | atol | steps | wall, structured (s) | RMS error | kurtosis error | f_m amplitude error |");
-    println!("|---|---|---|---|---|---|---|");
-    for e in 3..=7 {
-        let rtol = 10f64.powi(-e);
-        let atol = rtol * 1e-3;
-        let r = run(&p, &sim_opts(t_end, rtol, atol, LinearSolver::Structured));
-        let i = indicators(x_signal(&r), rate, p.fm);
-        println!(
-            "| 1e-{e} | 1e-{} | {} | {:.2} | {:.2e} | {:.2e} | {:.2e} |",
-            e + 3,
-            r.stats.solver.steps,
-            r.stats.wall_time,
-            rel(i[0], ri[0]),
-            rel(i[1], ri[1]),
-            rel(i[2], ri[2])
-        );
+    for case in &cases {
+        for &crack in &cracks {
+            let mut load = vec![("crack".to_string(), format!("{crack}"))];
+            load.extend(sets.iter().cloned());
+            let p = prepare_with(Path::new(THESIS), case, load, t_end);
+            let opts = |rtol: f64| sim_opts(t_end, rtol, 1e-3 * rtol, LinearSolver::Structured);
+            let reference = run(&p, &opts(ref_rtol));
+            let ri = wp_indicators(&reference, rate, p.fm);
+            println!(
+                "\nCase {case}, crack {:.0} %{set_text}, t_end = {t_end} s; reference: rtol {ref_rtol:e}, atol {:e}, {} steps, {:.2} s, {} contact events, {} chatter releases",
+                100.0 * crack,
+                1e-3 * ref_rtol,
+                reference.stats.solver.steps,
+                reference.stats.wall_time,
+                reference.stats.contact_events,
+                reference.stats.chatter_releases,
+            );
+            let values: Vec<String> = WP_INDICATORS
+                .iter()
+                .zip(ri)
+                .map(|(n, v)| format!("{n} {v:.9e}"))
+                .collect();
+            println!("reference values: {}", values.join(", "));
+            println!(
+                "| rtol | atol | steps | wall (s) | contact events | chatter releases | {} | largest |",
+                WP_INDICATORS.join(" | ")
+            );
+            println!("|{}", "---|".repeat(7 + WP_INDICATORS.len()));
+            for e in 3..=min_exp {
+                let rtol = 10f64.powi(-e);
+                let r = run(&p, &opts(rtol));
+                let errs: Vec<f64> = wp_indicators(&r, rate, p.fm)
+                    .iter()
+                    .zip(ri)
+                    .map(|(v, w)| rel(*v, w))
+                    .collect();
+                let (worst, largest) = errs
+                    .iter()
+                    .enumerate()
+                    .fold((0, 0.0), |a, (k, &v)| if v > a.1 { (k, v) } else { a });
+                let cells: Vec<String> = errs.iter().map(|v| format!("{v:.1e}")).collect();
+                println!(
+                    "| 1e-{e} | 1e-{} | {} | {:.2} | {} | {} | {} | {largest:.1e} ({}) |",
+                    e + 3,
+                    r.stats.solver.steps,
+                    r.stats.wall_time,
+                    r.stats.contact_events,
+                    r.stats.chatter_releases,
+                    cells.join(" | "),
+                    WP_INDICATORS[worst]
+                );
+            }
+        }
     }
 }
 
