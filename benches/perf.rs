@@ -16,7 +16,9 @@
 //!   against a tight reference (default rtol 1e-10) for rtol 1e-3 ... 1e-E (default
 //!   E = 9; atol = 1e-3 rtol everywhere), with steps, wall time and contact events. The
 //!   indicators: RMS, kurtosis and f_m amplitude of x_signal and y_signal, the peak of
-//!   x_signal, mean and peak of the sun's displacement, mean planet-bearing deflection.
+//!   x_signal, mean and peak of the sun's displacement, mean planet-bearing deflection;
+//!   and the pointwise error of x_signal (RMS of the difference over the RMS of the
+//!   reference's fluctuation).
 //! - `scaling [--t-end S]`: compile time and run time per simulated second for 3, 4, 8,
 //!   16, 32 planets in one stage and 1, 2, 4, 8 chained stages (model files generated).
 //! - `export [--t-end S] [--out FILE]`: the thesis model's parameters, tables, initial
@@ -426,6 +428,15 @@ fn wp_indicators(r: &SimResult, rate: f64, fm: f64) -> [f64; 10] {
     ]
 }
 
+/// The time series' own error: RMS of (x - x_ref) over the RMS of x_ref's fluctuation
+/// (x_ref minus its mean), both sampled at the same times.
+fn pointwise_error(x: &[f64], x_ref: &[f64]) -> f64 {
+    let m = mean(x_ref);
+    let diff: f64 = x.iter().zip(x_ref).map(|(a, b)| (a - b).powi(2)).sum();
+    let fluct: f64 = x_ref.iter().map(|b| (b - m).powi(2)).sum();
+    (diff / fluct).sqrt()
+}
+
 /// Comma-separated list option, e.g. `--case 1,8`.
 fn list_arg(args: &[String], name: &str, default: &str) -> Vec<String> {
     arg(args, name, default.to_string())
@@ -439,7 +450,8 @@ fn list_arg(args: &[String], name: &str, default: &str) -> Vec<String> {
 /// overrides), a reference at `--ref-rtol` (atol =
 /// 1e-3 rtol) and then rtol 1e-3 ... 1e-`--min-rtol`, each with steps, wall time,
 /// contact events, chattering-guard releases and the relative error of every
-/// indicator of [`WP_INDICATORS`] against the reference.
+/// indicator of [`WP_INDICATORS`] against the reference, and x_signal's pointwise
+/// error ([`pointwise_error`]).
 fn bench_work_precision(args: &[String]) {
     let t_end: f64 = arg(args, "--t-end", 1.0);
     let cases = list_arg(args, "--case", "1");
@@ -486,10 +498,10 @@ fn bench_work_precision(args: &[String]) {
                 .collect();
             println!("reference values: {}", values.join(", "));
             println!(
-                "| rtol | atol | steps | wall (s) | contact events | chatter releases | {} | largest |",
+                "| rtol | atol | steps | wall (s) | contact events | chatter releases | {} | largest | x_signal pointwise |",
                 WP_INDICATORS.join(" | ")
             );
-            println!("|{}", "---|".repeat(7 + WP_INDICATORS.len()));
+            println!("|{}", "---|".repeat(8 + WP_INDICATORS.len()));
             for e in 3..=min_exp {
                 let rtol = 10f64.powi(-e);
                 let r = run(&p, &opts(rtol));
@@ -504,14 +516,15 @@ fn bench_work_precision(args: &[String]) {
                     .fold((0, 0.0), |a, (k, &v)| if v > a.1 { (k, v) } else { a });
                 let cells: Vec<String> = errs.iter().map(|v| format!("{v:.1e}")).collect();
                 println!(
-                    "| 1e-{e} | 1e-{} | {} | {:.2} | {} | {} | {} | {largest:.1e} ({}) |",
+                    "| 1e-{e} | 1e-{} | {} | {:.2} | {} | {} | {} | {largest:.1e} ({}) | {:.1e} |",
                     e + 3,
                     r.stats.solver.steps,
                     r.stats.wall_time,
                     r.stats.contact_events,
                     r.stats.chatter_releases,
                     cells.join(" | "),
-                    WP_INDICATORS[worst]
+                    WP_INDICATORS[worst],
+                    pointwise_error(column(&r, "x_signal"), column(&reference, "x_signal"))
                 );
             }
         }
