@@ -90,8 +90,8 @@ fn prepare_with(path: &Path, case: &str, sets: Vec<(String, String)>, t_end: f64
 }
 
 fn prepare_load(path: &Path, load: &LoadOptions, t_end: f64) -> Prepared {
-    let p = gearc::pipeline::prepare(path, load)
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let p =
+        gearc::pipeline::prepare(path, load).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let breakpoints = p.system.breakpoints(t_end);
     let fm = p
         .system
@@ -457,7 +457,10 @@ fn bench_work_precision(args: &[String]) {
     let cases = list_arg(args, "--case", "1");
     let cracks: Vec<f64> = list_arg(args, "--crack", "0.5")
         .iter()
-        .map(|c| c.parse().unwrap_or_else(|_| panic!("--crack: bad number `{c}`")))
+        .map(|c| {
+            c.parse()
+                .unwrap_or_else(|_| panic!("--crack: bad number `{c}`"))
+        })
         .collect();
     let ref_rtol: f64 = arg(args, "--ref-rtol", 1e-10);
     let min_exp: i32 = arg(args, "--min-rtol", 9);
@@ -510,10 +513,10 @@ fn bench_work_precision(args: &[String]) {
                     .zip(ri)
                     .map(|(v, w)| rel(*v, w))
                     .collect();
-                let (worst, largest) = errs
-                    .iter()
-                    .enumerate()
-                    .fold((0, 0.0), |a, (k, &v)| if v > a.1 { (k, v) } else { a });
+                let (worst, largest) =
+                    errs.iter()
+                        .enumerate()
+                        .fold((0, 0.0), |a, (k, &v)| if v > a.1 { (k, v) } else { a });
                 let cells: Vec<String> = errs.iter().map(|v| format!("{v:.1e}")).collect();
                 println!(
                     "| 1e-{e} | 1e-{} | {} | {:.2} | {} | {} | {} | {largest:.1e} ({}) | {:.1e} |",

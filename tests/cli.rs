@@ -147,11 +147,18 @@ fn simulate_writes_series_summary_and_plots() {
 fn solver_failure_names_the_flag_and_time_and_keeps_the_output() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("fail");
+    // An absurd bearing stiffness makes CVODE give up at rtol 1e-6 / atol 1e-9. At the
+    // default tolerances (1e-4 / 1e-7) the stiff mode's displacement (1e-19 m) is far
+    // below atol and the run completes, so the tight pair is given explicitly.
     let o = gearc(&[
         "simulate",
         "examples/spur_pair.gear",
         "--set",
         "pinion_bearing.stiffness=1e22",
+        "--rtol",
+        "1e-6",
+        "--atol",
+        "1e-9",
         "--t-end",
         "0.05s",
         "--no-plots",

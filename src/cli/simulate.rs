@@ -4,7 +4,7 @@
 use super::{quantity, ModelArgs, Outcome};
 use crate::analysis::Summary;
 use crate::output::{write_arrow_ipc, write_csv, Column};
-use crate::simulate::{Init, LinearSolver, SimOptions, SimResult};
+use crate::simulate::{Init, LinearSolver, SimOptions, SimResult, DEFAULT_ATOL, DEFAULT_RTOL};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
@@ -40,10 +40,10 @@ pub struct SimulateArgs {
     /// Output sample rate (e.g. `10kHz`); default: the model's, else 10 kHz.
     #[arg(long)]
     rate: Option<String>,
-    /// Relative tolerance; default: the model's, else 1e-6.
+    /// Relative tolerance; default: the model's, else 1e-4 (see docs/simulate.md).
     #[arg(long)]
     rtol: Option<f64>,
-    /// Absolute tolerance (m, rad and their rates); default: the model's, else 1e-9.
+    /// Absolute tolerance (m, rad and their rates); default: the model's, else 1e-7.
     #[arg(long)]
     atol: Option<f64>,
     /// Initial state.
@@ -193,8 +193,8 @@ pub fn run(a: &SimulateArgs) -> Outcome {
         Ok(v) => v.or(defaults.rate).unwrap_or(10_000.0),
         Err(e) => return fail_user(e),
     };
-    let rtol = a.rtol.or(defaults.rtol).unwrap_or(1e-6);
-    let atol = a.atol.or(defaults.atol).unwrap_or(1e-9);
+    let rtol = a.rtol.or(defaults.rtol).unwrap_or(DEFAULT_RTOL);
+    let atol = a.atol.or(defaults.atol).unwrap_or(DEFAULT_ATOL);
     for (name, v) in [("rtol", rtol), ("atol", atol)] {
         if !(v > 0.0 && v.is_finite()) {
             return fail_user(format!("--{name} must be a positive number, got {v}"));
@@ -336,4 +336,24 @@ fn print_summary(s: &Summary, dir: &Path) {
         s.compile_time
     );
     println!("results in {}", dir.display());
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::simulate::{DEFAULT_ATOL, DEFAULT_RTOL};
+    use clap::CommandFactory;
+
+    #[test]
+    fn help_states_the_default_tolerances() {
+        let mut cli = super::super::Cli::command();
+        let help = cli
+            .find_subcommand_mut("simulate")
+            .expect("simulate subcommand")
+            .render_help()
+            .to_string();
+        let help = help.split_whitespace().collect::<Vec<_>>().join(" ");
+        for v in [DEFAULT_RTOL, DEFAULT_ATOL] {
+            assert!(help.contains(&format!("else {v:e}")), "{help}");
+        }
+    }
 }

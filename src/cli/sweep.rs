@@ -3,7 +3,7 @@
 
 use super::{quantity, Outcome};
 use crate::output::{ResultsTable, Value};
-use crate::simulate::SimOptions;
+use crate::simulate::{SimOptions, DEFAULT_ATOL, DEFAULT_RTOL};
 use crate::sweep::{
     grid, merge_tables, parse_axis, parse_cases, parse_shard, run_sweep, shard, SweepOptions,
 };
@@ -43,11 +43,11 @@ pub struct SweepArgs {
     /// Output rate (default 10 kHz).
     #[arg(long, default_value = "10kHz")]
     rate: String,
-    /// Relative tolerance.
-    #[arg(long, default_value_t = 1e-6)]
+    /// Relative tolerance (gearc's default, see docs/simulate.md).
+    #[arg(long, default_value_t = DEFAULT_RTOL)]
     rtol: f64,
-    /// Absolute tolerance.
-    #[arg(long, default_value_t = 1e-9)]
+    /// Absolute tolerance (m, rad and their rates).
+    #[arg(long, default_value_t = DEFAULT_ATOL)]
     atol: f64,
     /// Worker threads (default: all cores).
     #[arg(long, default_value_t = 0)]

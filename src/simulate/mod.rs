@@ -46,6 +46,17 @@ pub enum LinearSolver {
     Structured,
 }
 
+/// gearc's default relative tolerance: [`SimOptions::default`], and so `gearc simulate`
+/// (when the model's `simulation` block gives none), `gearc sweep` and `gearc regress`.
+/// Chosen by the work-precision study (BENCHMARKS.md, "Work-precision"): the cheapest
+/// setting that keeps every indicator within 0.1 % of a rtol 1e-10 reference in every
+/// case measured.
+pub const DEFAULT_RTOL: f64 = 1e-4;
+
+/// gearc's default absolute tolerance (m, rad and their rates), 1e-3 of
+/// [`DEFAULT_RTOL`] as in the work-precision study; used wherever [`DEFAULT_RTOL`] is.
+pub const DEFAULT_ATOL: f64 = 1e-7;
+
 /// Settings of one run.
 #[derive(Clone, Debug)]
 pub struct SimOptions {
@@ -53,9 +64,10 @@ pub struct SimOptions {
     pub t_end: f64,
     /// Output sample rate, Hz.
     pub rate: f64,
-    /// Relative tolerance.
+    /// Relative tolerance ([`DEFAULT_RTOL`] by default).
     pub rtol: f64,
-    /// Absolute tolerance (displacements in m, rotations in rad, and their rates).
+    /// Absolute tolerance (displacements in m, rotations in rad, and their rates;
+    /// [`DEFAULT_ATOL`] by default).
     pub atol: f64,
     /// Initial state.
     pub init: Init,
@@ -81,8 +93,8 @@ impl Default for SimOptions {
         Self {
             t_end: 3.0,
             rate: 10_000.0,
-            rtol: 1e-6,
-            atol: 1e-9,
+            rtol: DEFAULT_RTOL,
+            atol: DEFAULT_ATOL,
             init: Init::Equilibrium,
             analytic_jacobian: true,
             max_step: None,
