@@ -447,11 +447,11 @@ fn list_arg(args: &[String], name: &str, default: &str) -> Vec<String> {
 }
 
 /// `work-precision`: for every case x crack level (with the `--set NAME=VALUE`
-/// overrides), a reference at `--ref-rtol` (atol =
-/// 1e-3 rtol) and then rtol 1e-3 ... 1e-`--min-rtol`, each with steps, wall time,
-/// contact events, chattering-guard releases and the relative error of every
-/// indicator of [`WP_INDICATORS`] against the reference, and x_signal's pointwise
-/// error ([`pointwise_error`]).
+/// overrides), a reference at `--ref-rtol` and then rtol 1e-3 ... 1e-`--min-rtol`
+/// (atol = 1e-3 rtol everywhere), each with steps, wall time, contact events,
+/// chattering-guard releases, the relative error of every indicator of
+/// [`WP_INDICATORS`] against the reference, and x_signal's pointwise error
+/// ([`pointwise_error`]).
 fn bench_work_precision(args: &[String]) {
     let t_end: f64 = arg(args, "--t-end", 1.0);
     let cases = list_arg(args, "--case", "1");
