@@ -157,3 +157,30 @@ fn shards_merge_into_the_whole_sweep() {
     assert!(gearc().args(sweep_args(&whole)).status().unwrap().success());
     assert_eq!(table(&merged), table(&whole.join("results.csv")));
 }
+
+#[test]
+fn a_table_is_continued_only_with_its_own_settings() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let args = |rtol: &str| {
+        let mut a = sweep_args(&out);
+        a[3] = "torque=10,20".into();
+        a.extend(["--rtol".into(), rtol.into()]);
+        a
+    };
+    assert!(gearc().args(args("1e-5")).status().unwrap().success());
+    let before = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let header: Vec<&str> = before.lines().next().unwrap().split(',').collect();
+    let rtol = header.iter().position(|h| *h == "rtol").unwrap();
+    let first: Vec<&str> = before.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!(first[rtol].parse::<f64>().unwrap(), 1e-5);
+    let o = gearc().args(args("1e-6")).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("rtol 1e-5") && err.contains("rtol 1e-6"),
+        "{err}"
+    );
+    let after = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert_eq!(before, after, "the table is left as it was");
+}

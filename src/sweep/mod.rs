@@ -211,11 +211,20 @@ pub struct SweepReport {
 
 const INDICATORS: [&str; 4] = ["rms", "kurtosis", "peak", "fm_amp"];
 
-/// The table columns for a sweep: key, case, parameters, status, error, counters, then
-/// `<output>.<indicator>` for each output.
+/// The run settings every row records, so a table says how it was made and a resumed
+/// sweep cannot mix settings.
+const SETTINGS: [&str; 4] = ["rtol", "atol", "t_end", "rate"];
+
+fn settings_of(sim: &SimOptions) -> [f64; 4] {
+    [sim.rtol, sim.atol, sim.t_end, sim.rate]
+}
+
+/// The table columns for a sweep: key, case, parameters, run settings, status, error,
+/// counters, then `<output>.<indicator>` for each output.
 pub fn columns(axes: &[Axis], outputs: &[String]) -> Vec<String> {
     let mut c = vec!["key".to_string(), "case".to_string()];
     c.extend(axes.iter().map(|a| a.name.clone()));
+    c.extend(SETTINGS.iter().map(|s| s.to_string()));
     c.extend(
         ["status", "error", "steps", "wall_time"]
             .iter()
@@ -280,6 +289,9 @@ fn run_one(
     );
     for (ax, (_, v)) in axes.iter().zip(&spec.sets) {
         row.insert(ax.name.clone(), Value::Text(v.clone()));
+    }
+    for (name, v) in SETTINGS.iter().zip(settings_of(&opts.sim)) {
+        row.insert(name.to_string(), Value::Number(v));
     }
     let lo = LoadOptions {
         sets: spec.sets.clone(),
@@ -388,6 +400,38 @@ pub fn run_sweep(
             dir.join("results.csv").display()
         )
     })?;
+    // A table continues only under the settings it was started with.
+    let want = settings_of(&opts.sim);
+    for r in table.rows() {
+        let had: Vec<Option<f64>> = SETTINGS
+            .iter()
+            .map(|s| match r.get(*s) {
+                Some(Value::Number(v)) => Some(*v),
+                _ => None,
+            })
+            .collect();
+        if had.iter().zip(want).any(|(h, w)| *h != Some(w)) {
+            let show = |v: &[Option<f64>]| {
+                SETTINGS
+                    .iter()
+                    .zip(v)
+                    .map(|(n, v)| match v {
+                        Some(v) => format!("{n} {v:e}"),
+                        None => format!("{n} unknown"),
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            let want: Vec<Option<f64>> = want.iter().copied().map(Some).collect();
+            return Err(format!(
+                "{} holds runs made with {}; this sweep asks for {}: continue it with the same \
+                 settings (--rtol, --atol, --t-end, --rate), or write to another -o folder",
+                dir.join("results.csv").display(),
+                show(&had),
+                show(&want)
+            ));
+        }
+    }
     // Finished = recorded with status ok; a failed run is tried again on a re-run (its
     // new row follows the old one, and readers take a key's ok row).
     let done: HashSet<String> = table
