@@ -67,6 +67,11 @@ struct Prepared {
 }
 
 fn prepare(path: &Path, case: Option<&str>, t_end: f64) -> Prepared {
+    prepare_backend(path, case, t_end, Backend::Native)
+}
+
+/// [`prepare`] evaluating with the given backend.
+fn prepare_backend(path: &Path, case: Option<&str>, t_end: f64, backend: Backend) -> Prepared {
     prepare_load(
         path,
         &LoadOptions {
@@ -74,6 +79,7 @@ fn prepare(path: &Path, case: Option<&str>, t_end: f64) -> Prepared {
             ..LoadOptions::default()
         },
         t_end,
+        backend,
     )
 }
 
@@ -86,10 +92,11 @@ fn prepare_with(path: &Path, case: &str, sets: Vec<(String, String)>, t_end: f64
             sets,
         },
         t_end,
+        Backend::Native,
     )
 }
 
-fn prepare_load(path: &Path, load: &LoadOptions, t_end: f64) -> Prepared {
+fn prepare_load(path: &Path, load: &LoadOptions, t_end: f64, backend: Backend) -> Prepared {
     let p =
         gearc::pipeline::prepare(path, load).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let breakpoints = p.system.breakpoints(t_end);
@@ -100,7 +107,7 @@ fn prepare_load(path: &Path, load: &LoadOptions, t_end: f64) -> Prepared {
         .map_or(f64::NAN, |k| k.frequency);
     Prepared {
         model: p.model,
-        compiled: CompiledModel::new(p.system),
+        compiled: CompiledModel::with_backend(p.system, backend),
         breakpoints,
         fm,
     }
@@ -151,6 +158,7 @@ fn bench_compile() {
     let mut load = Vec::new();
     let mut asm = Vec::new();
     let mut comp = Vec::new();
+    let mut interp = Vec::new();
     for _ in 0..11 {
         let t0 = Instant::now();
         let l = gearc::lang::load(path, &opts).expect("loads");
@@ -160,6 +168,10 @@ fn bench_compile() {
         let c = CompiledModel::new(sys);
         let t3 = Instant::now();
         std::hint::black_box(&c);
+        let sys = gearc::assemble::assemble(&l.model).expect("assembles");
+        let t4 = Instant::now();
+        std::hint::black_box(CompiledModel::with_backend(sys, Backend::Interpreter));
+        interp.push(t4.elapsed().as_secs_f64());
         load.push((t1 - t0).as_secs_f64());
         asm.push((t2 - t1).as_secs_f64());
         comp.push((t3 - t2).as_secs_f64());
@@ -173,8 +185,15 @@ fn bench_compile() {
     println!("| stage | median (ms) |\n|---|---|");
     println!("| parse + elaborate + stiffness tables | {:.2} |", 1e3 * l);
     println!("| assemble (equations) | {:.2} |", 1e3 * a);
-    println!("| compile (Jacobian, tapes) | {:.2} |", 1e3 * c);
+    println!(
+        "| compile (Jacobian, tapes, native code) | {:.2} |",
+        1e3 * c
+    );
     println!("| total | {:.2} |", 1e3 * (l + a + c));
+    println!(
+        "| (compile with the interpreter backend: no native code) | {:.2} |",
+        1e3 * median(interp[1..].to_vec())
+    );
 }
 
 // ------------------------------------------------------------------ evals
@@ -193,17 +212,7 @@ impl Rng {
 
 fn bench_evals() {
     let p = prepare(Path::new(THESIS), Some("1"), 3.0);
-    let interp = {
-        let q = gearc::pipeline::prepare(
-            Path::new(THESIS),
-            &LoadOptions {
-                case: Some("1".into()),
-                ..LoadOptions::default()
-            },
-        )
-        .expect("the thesis model prepares");
-        CompiledModel::with_backend(q.system, Backend::Interpreter)
-    };
+    let interp = prepare_backend(Path::new(THESIS), Some("1"), 3.0, Backend::Interpreter).compiled;
     assert_eq!(p.compiled.backend(), Backend::Native);
     let mut floor = ThesisFloor::from_instance(&p.model);
     let perm: Vec<usize> = coord_names()
@@ -310,6 +319,7 @@ fn bench_thesis(args: &[String]) {
     let (rtol, atol, rate) = (1e-6, 1e-9, 10_000.0);
     let p1 = prepare(Path::new(THESIS), Some("1"), t_end);
     let p8 = prepare(Path::new(THESIS), Some("8"), t_end);
+    let p1i = prepare_backend(Path::new(THESIS), Some("1"), t_end, Backend::Interpreter);
     let floor = ThesisFloor::from_instance(&p1.model);
     let perm: Vec<usize> = coord_names()
         .iter()
@@ -362,21 +372,23 @@ fn bench_thesis(args: &[String]) {
             );
         };
         add("gearc, dense (Case 1)", 1, &r, &p1);
+        let r = run(&p1i, &dense);
+        add("gearc, dense, interpreter (Case 1)", 2, &r, &p1i);
         let r = run(&p1, &structured);
-        add("gearc, structured (Case 1)", 2, &r, &p1);
+        add("gearc, structured (Case 1)", 3, &r, &p1);
         let r = run(&p8, &dense);
-        add("gearc, dense (Case 8)", 3, &r, &p8);
+        add("gearc, dense (Case 8)", 4, &r, &p8);
         let r = run(&p8, &structured);
-        add("gearc, structured (Case 8)", 4, &r, &p8);
+        add("gearc, structured (Case 8)", 5, &r, &p8);
     }
     let floor_time = median(times[0].clone());
-    let dense8 = median(times[3].clone());
+    let dense8 = median(times[4].clone());
     println!("t_end = {t_end} s, rtol {rtol:e}, atol {atol:e}, {rate} Hz output, median of {reps}");
     println!("| run | wall (s) | vs floor | steps | RHS evals | Jacobian evals | x_signal RMS (m) | kurtosis | f_m amplitude (m) |");
     println!("|---|---|---|---|---|---|---|---|---|");
     for k in 0..names.len() {
         let w = median(times[k].clone());
-        let ratio = if k >= 3 {
+        let ratio = if k >= 4 {
             format!("{:.2} (vs Case-8 dense)", w / dense8)
         } else {
             format!("{:.2}", w / floor_time)
