@@ -23,8 +23,16 @@ pub enum InitArg {
 /// Newton linear solver on the command line.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum LinearSolverArg {
-    /// n x n LU using the second-order structure (default; dense where it does not apply).
+    /// n x n LU using the second-order structure (default), stored dense for small
+    /// models and sparse for large ones (from 40 coordinates at most 30 % non-zero);
+    /// the 2n x 2n dense LU where the structure does not apply (auxiliary states,
+    /// --fd-jacobian).
     Structured,
+    /// The structured solver with dense n x n LU, whatever the size.
+    StructuredDense,
+    /// The structured solver with sparse n x n LU over the Jacobian's pattern, whatever
+    /// the size.
+    StructuredSparse,
     /// 2n x 2n dense LU.
     Dense,
 }
@@ -213,6 +221,8 @@ pub fn run(a: &SimulateArgs) -> Outcome {
         max_steps_per_sample: a.max_steps.max(1),
         linear_solver: match a.linear_solver {
             LinearSolverArg::Structured => LinearSolver::Structured,
+            LinearSolverArg::StructuredDense => LinearSolver::StructuredDense,
+            LinearSolverArg::StructuredSparse => LinearSolver::StructuredSparse,
             LinearSolverArg::Dense => LinearSolver::Dense,
         },
         ..SimOptions::default()

@@ -18,8 +18,8 @@ pub mod equilibrium;
 
 use crate::compile::{CompiledModel, Evaluator};
 use crate::solver::{
-    CallbackError, Cvode, DenseMut, OdeSystem, SolverError, SolverOptions, Stats, StepKind,
-    Tolerance,
+    BlockMut, CallbackError, Cvode, DenseMut, OdeSystem, SolverError, SolverOptions,
+    SparsityPattern, Stats, StepKind, StructuredStorage, Tolerance,
 };
 use crate::symbolic::MODE_DIRECT;
 use serde::Serialize;
@@ -42,8 +42,27 @@ pub enum LinearSolver {
     /// Dense LU of the 2n x 2n matrix I - gamma J.
     Dense,
     /// The second-order structure: LU of the n x n matrix I - gamma A_v - gamma^2 A_q
-    /// (needs the analytic Jacobian and no auxiliary states, else falls back to dense).
+    /// (needs the analytic Jacobian and no auxiliary states, else falls back to dense),
+    /// stored dense or sparse by the model's size and Jacobian density
+    /// ([`StructuredStorage::prefers_sparse`]).
     Structured,
+    /// [`LinearSolver::Structured`] with dense blocks and dense LU, whatever the size.
+    StructuredDense,
+    /// [`LinearSolver::Structured`] with sparse blocks (the Jacobian's pattern) and
+    /// sparse LU, whatever the size.
+    StructuredSparse,
+}
+
+impl LinearSolver {
+    /// The structured solver's storage, or `None` for the plain dense solver.
+    fn structured_storage(self) -> Option<StructuredStorage> {
+        match self {
+            LinearSolver::Dense => None,
+            LinearSolver::Structured => Some(StructuredStorage::Auto),
+            LinearSolver::StructuredDense => Some(StructuredStorage::Dense),
+            LinearSolver::StructuredSparse => Some(StructuredStorage::Sparse),
+        }
+    }
 }
 
 /// Settings of one run.
@@ -151,7 +170,28 @@ struct System<'a> {
     ev: Evaluator,
     modes: Vec<u8>,
     analytic: bool,
-    structured: bool,
+    /// The union pattern of A_q and A_v when the structured solver applies (analytic
+    /// Jacobian, no auxiliary states, not forced dense), else `None`.
+    pattern: Option<SparsityPattern>,
+}
+
+/// The union pattern of A_q and A_v: every (force i, state j < 2n) the compiled
+/// Jacobian reports (it reports all of its structural entries, whatever their value),
+/// with q- and v-columns folded onto one n x n pattern.
+fn second_order_pattern(
+    model: &CompiledModel,
+    y: &[f64],
+    modes: &[u8],
+) -> Result<SparsityPattern, SolverError> {
+    let n = model.n;
+    let mut entries = Vec::with_capacity(model.jacobian_nonzeros());
+    let mut ev = model.evaluator();
+    model.force_jacobian(&mut ev, 0.0, y, modes, false, |i, j, _| {
+        if j < 2 * n {
+            entries.push((i, j % n));
+        }
+    });
+    SparsityPattern::from_entries(n, entries)
 }
 
 impl OdeSystem for System<'_> {
@@ -183,7 +223,11 @@ impl OdeSystem for System<'_> {
     }
 
     fn second_order(&self) -> Option<usize> {
-        (self.structured && self.analytic && self.model.aux == 0).then_some(self.model.n)
+        self.pattern.is_some().then_some(self.model.n)
+    }
+
+    fn second_order_pattern(&self) -> Option<SparsityPattern> {
+        self.pattern.clone()
     }
 
     fn second_order_jacobian(
@@ -191,8 +235,8 @@ impl OdeSystem for System<'_> {
         t: f64,
         y: &[f64],
         _fy: &[f64],
-        a_q: &mut DenseMut<'_>,
-        a_v: &mut DenseMut<'_>,
+        a_q: &mut BlockMut<'_>,
+        a_v: &mut BlockMut<'_>,
     ) -> Result<(), CallbackError> {
         let n = self.model.n;
         self.model
@@ -283,11 +327,13 @@ pub fn simulate(
     };
     result.initial_state = y0.clone();
     let modes = modes_at(model, 0.0, &y0);
+    let structured = opts.linear_solver.structured_storage();
     let solver_opts = SolverOptions {
         rtol: opts.rtol,
         atol: Tolerance::Scalar(opts.atol),
         max_step: opts.max_step,
         max_steps: Some(opts.max_steps_per_sample),
+        structured_storage: structured.unwrap_or_default(),
         ..SolverOptions::default()
     };
     if model.is_dae() {
@@ -304,12 +350,23 @@ pub fn simulate(
             Err(e) => result.error = Some(SimError::Solver { t: 0.0, source: e }),
         }
     } else {
+        let pattern = if structured.is_some() && opts.analytic_jacobian && model.aux == 0 {
+            match second_order_pattern(model, &y0, &modes) {
+                Ok(p) => Some(p),
+                Err(e) => {
+                    result.error = Some(SimError::Solver { t: 0.0, source: e });
+                    return result;
+                }
+            }
+        } else {
+            None
+        };
         let system = System {
             model,
             ev: model.evaluator(),
             modes,
             analytic: opts.analytic_jacobian,
-            structured: opts.linear_solver == LinearSolver::Structured,
+            pattern,
         };
         match Cvode::new(system, 0.0, &y0, &solver_opts) {
             Ok(solver) => integrate(

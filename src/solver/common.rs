@@ -31,6 +31,247 @@ pub struct SolverOptions {
     pub max_order: Option<i32>,
     /// Most internal steps per call to `step_to` (`None`: no limit).
     pub max_steps: Option<i64>,
+    /// How the structured Newton solver stores A_q, A_v and factors the n x n Newton
+    /// matrix, when CVODE uses it (see [`crate::solver::OdeSystem::second_order`]);
+    /// ignored otherwise, and by IDA.
+    pub structured_storage: StructuredStorage,
+}
+
+/// Storage and factorisation of the structured solver's n x n Newton matrix
+/// beta^2 I + alpha beta A_v - alpha^2 A_q.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub enum StructuredStorage {
+    /// Sparse when the system gives a pattern
+    /// ([`crate::solver::OdeSystem::second_order_pattern`]) and
+    /// [`StructuredStorage::prefers_sparse`] says so, else dense.
+    #[default]
+    Auto,
+    /// Dense n x n blocks and dense LU with partial pivoting.
+    Dense,
+    /// Blocks in compressed sparse columns over the system's pattern (plus the
+    /// diagonal), sparse LU with partial pivoting; needs a pattern.
+    Sparse,
+}
+
+impl StructuredStorage {
+    /// Smallest n for which [`StructuredStorage::Auto`] picks sparse storage.
+    pub const SPARSE_MIN_N: usize = 40;
+    /// Largest fraction of non-zero entries in the pattern for which
+    /// [`StructuredStorage::Auto`] picks sparse storage.
+    pub const SPARSE_MAX_DENSITY: f64 = 0.3;
+
+    /// The automatic choice for an n x n pattern: sparse from
+    /// [`StructuredStorage::SPARSE_MIN_N`] coordinates on, unless more than
+    /// [`StructuredStorage::SPARSE_MAX_DENSITY`] of the entries are non-zero (the
+    /// crossover measured with `cargo bench --bench perf -- scaling`, BENCHMARKS.md).
+    pub fn prefers_sparse(pattern: &SparsityPattern) -> bool {
+        pattern.n() >= Self::SPARSE_MIN_N && pattern.density() <= Self::SPARSE_MAX_DENSITY
+    }
+}
+
+/// The Newton linear solver a [`crate::solver::Cvode`] integrator uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum NewtonSolver {
+    /// Dense LU of the full matrix I - gamma J.
+    Dense,
+    /// The structured n x n solver with dense blocks and dense LU.
+    StructuredDense,
+    /// The structured n x n solver with sparse blocks and sparse LU.
+    StructuredSparse,
+}
+
+/// The sparsity pattern of an n x n matrix in compressed sparse column form: the row
+/// indices of column j are `row_indices()[col_ptr()[j]..col_ptr()[j + 1]]`, sorted and
+/// distinct.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SparsityPattern {
+    n: usize,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+}
+
+impl SparsityPattern {
+    /// The pattern of the (row, column) entries, in any order, duplicates merged.
+    /// Fails if an entry lies outside the n x n matrix.
+    pub fn from_entries(
+        n: usize,
+        entries: impl IntoIterator<Item = (usize, usize)>,
+    ) -> Result<Self, SolverError> {
+        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (i, j) in entries {
+            if i >= n || j >= n {
+                return Err(SolverError::InvalidInput(format!(
+                    "pattern entry ({i}, {j}) outside a {n} x {n} matrix"
+                )));
+            }
+            cols[j].push(i);
+        }
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for mut c in cols {
+            c.sort_unstable();
+            c.dedup();
+            row_idx.extend(c);
+            col_ptr.push(row_idx.len());
+        }
+        Ok(SparsityPattern {
+            n,
+            col_ptr,
+            row_idx,
+        })
+    }
+
+    /// The same pattern with the diagonal added.
+    pub(crate) fn with_diagonal(&self) -> Self {
+        let mut col_ptr = Vec::with_capacity(self.n + 1);
+        let mut row_idx = Vec::with_capacity(self.nnz() + self.n);
+        col_ptr.push(0);
+        for j in 0..self.n {
+            let col = &self.row_idx[self.col_ptr[j]..self.col_ptr[j + 1]];
+            let k = col.partition_point(|&i| i < j);
+            row_idx.extend_from_slice(&col[..k]);
+            if col.get(k) != Some(&j) {
+                row_idx.push(j);
+            }
+            row_idx.extend_from_slice(&col[k..]);
+            col_ptr.push(row_idx.len());
+        }
+        SparsityPattern {
+            n: self.n,
+            col_ptr,
+            row_idx,
+        }
+    }
+
+    /// Number of rows and columns.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Number of entries in the pattern.
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    /// Fraction of the n^2 entries in the pattern (0 for n = 0).
+    pub fn density(&self) -> f64 {
+        if self.n == 0 {
+            0.0
+        } else {
+            self.nnz() as f64 / (self.n * self.n) as f64
+        }
+    }
+
+    /// Column pointers (length n + 1).
+    pub fn col_ptr(&self) -> &[usize] {
+        &self.col_ptr
+    }
+
+    /// Row indices, column after column.
+    pub fn row_indices(&self) -> &[usize] {
+        &self.row_idx
+    }
+
+    /// Index of entry (i, j) in the value array, if it is in the pattern.
+    pub fn position(&self, i: usize, j: usize) -> Option<usize> {
+        if j >= self.n {
+            return None;
+        }
+        let (a, b) = (self.col_ptr[j], self.col_ptr[j + 1]);
+        self.row_idx[a..b].binary_search(&i).ok().map(|k| a + k)
+    }
+}
+
+/// Mutable view of an n x n Jacobian block (A_q or A_v) handed to
+/// [`crate::solver::OdeSystem::second_order_jacobian`]: dense column-major, or compressed
+/// sparse columns over the system's pattern. Zeroed before the call.
+#[derive(Debug)]
+pub struct BlockMut<'a> {
+    data: &'a mut [f64],
+    n: usize,
+    pattern: Option<&'a SparsityPattern>,
+}
+
+impl<'a> BlockMut<'a> {
+    /// Wrap dense column-major storage (`data.len() == n * n`) or sparse values
+    /// (`data.len() == pattern.nnz()`).
+    pub(crate) fn new(data: &'a mut [f64], n: usize, pattern: Option<&'a SparsityPattern>) -> Self {
+        let len = pattern.map_or(n * n, SparsityPattern::nnz);
+        assert_eq!(data.len(), len, "block storage size");
+        BlockMut { data, n, pattern }
+    }
+
+    /// Number of rows (and columns).
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// The sparsity pattern, when stored sparse.
+    pub fn pattern(&self) -> Option<&SparsityPattern> {
+        self.pattern
+    }
+
+    fn idx(&self, i: usize, j: usize) -> usize {
+        assert!(
+            i < self.n && j < self.n,
+            "entry ({i}, {j}) outside a {0}x{0} block",
+            self.n
+        );
+        match self.pattern {
+            None => j * self.n + i,
+            Some(p) => p
+                .position(i, j)
+                .unwrap_or_else(|| panic!("entry ({i}, {j}) is not in the block's pattern")),
+        }
+    }
+
+    /// Entry (i, j) (0 outside the pattern).
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        match self.pattern {
+            Some(p) if i < self.n => p.position(i, j).map_or(0.0, |k| self.data[k]),
+            _ => self.data[self.idx(i, j)],
+        }
+    }
+
+    /// Set entry (i, j) to `v`.
+    ///
+    /// # Panics
+    /// If (i, j) is outside the block or, when sparse, outside its pattern (a panic in
+    /// a callback becomes [`SolverError::Panic`]).
+    pub fn set(&mut self, i: usize, j: usize, v: f64) {
+        let k = self.idx(i, j);
+        self.data[k] = v;
+    }
+
+    /// Add `v` to entry (i, j). Panics as [`BlockMut::set`].
+    pub fn add(&mut self, i: usize, j: usize, v: f64) {
+        let k = self.idx(i, j);
+        self.data[k] += v;
+    }
+
+    /// The stored values: n^2 column-major, or one per pattern entry in pattern order.
+    pub fn values_mut(&mut self) -> &mut [f64] {
+        self.data
+    }
+
+    /// Fail with [`SolverError::NonFinite`] at the first NaN or infinity.
+    pub(crate) fn check_finite(&self, t: f64) -> Result<(), SolverError> {
+        let Some(k) = self.data.iter().position(|x| !x.is_finite()) else {
+            return Ok(());
+        };
+        let (index, column) = match self.pattern {
+            None => (k % self.n, k / self.n),
+            Some(p) => (p.row_idx[k], p.col_ptr.partition_point(|&c| c <= k) - 1),
+        };
+        Err(SolverError::NonFinite {
+            kind: CallbackKind::Jacobian,
+            t,
+            index,
+            column: Some(column),
+            value: self.data[k],
+        })
+    }
 }
 
 impl Default for SolverOptions {
@@ -43,6 +284,7 @@ impl Default for SolverOptions {
             init_step: None,
             max_order: None,
             max_steps: Some(DEFAULT_MAX_STEPS),
+            structured_storage: StructuredStorage::Auto,
         }
     }
 }

@@ -5,8 +5,9 @@ use std::ffi::{c_int, c_void};
 use sundials_sys as ffi;
 
 use super::common::{
-    check_finite, check_finite_matrix, CallbackError, CallbackKind, DenseMut, RootDirection,
-    RootEvent, SolverError, SolverOptions, Stats, Step, StepKind, Tolerance,
+    check_finite, check_finite_matrix, BlockMut, CallbackError, CallbackKind, DenseMut,
+    NewtonSolver, RootDirection, RootEvent, SolverError, SolverOptions, SparsityPattern, Stats,
+    Step, StepKind, StructuredStorage, Tolerance,
 };
 use super::structured::{block_mut, StructuredLinearSolver};
 use super::sys::{
@@ -50,16 +51,26 @@ pub trait OdeSystem {
         None
     }
 
-    /// The blocks A_q = d(v')/dq and A_v = d(v')/dv of the Jacobian (column-major,
-    /// n x n each, zeroed before the call); used when [`OdeSystem::second_order`] is
-    /// `Some(n)`.
+    /// The union sparsity pattern of A_q and A_v (n x n: entry (i, j) when d(v'_i)/dq_j
+    /// or d(v'_i)/dv_j may be non-zero), if known; read once, when the solver is
+    /// created. With a pattern the structured solver can store the blocks and factor
+    /// its Newton matrix sparsely ([`SolverOptions::structured_storage`]); the
+    /// Jacobian callback may then only write entries in the pattern (or on the
+    /// diagonal).
+    fn second_order_pattern(&self) -> Option<SparsityPattern> {
+        None
+    }
+
+    /// The blocks A_q = d(v')/dq and A_v = d(v')/dv of the Jacobian (n x n each, dense
+    /// or over [`OdeSystem::second_order_pattern`], zeroed before the call); used when
+    /// [`OdeSystem::second_order`] is `Some(n)`.
     fn second_order_jacobian(
         &mut self,
         _t: f64,
         _y: &[f64],
         _fy: &[f64],
-        _a_q: &mut DenseMut<'_>,
-        _a_v: &mut DenseMut<'_>,
+        _a_q: &mut BlockMut<'_>,
+        _a_v: &mut BlockMut<'_>,
     ) -> Result<(), CallbackError> {
         Err(CallbackError::new(
             "second_order_jacobian() called but not implemented (second_order() should return None)",
@@ -146,14 +157,12 @@ unsafe extern "C" fn block_jac_fn<S: OdeSystem>(
     guard(failure, CallbackKind::Jacobian, t, || {
         // SAFETY: length-n vectors and the block matrix we attached (zeroed by CVODE).
         let (y, fy, blocks) = unsafe { (view(y, n), view(fy, n), block_mut(jac)) };
-        let m = blocks.n;
-        let mut a_q = DenseMut::new(&mut blocks.a_q, m, m);
-        let mut a_v = DenseMut::new(&mut blocks.a_v, m, m);
+        let (mut a_q, mut a_v) = blocks.blocks_mut();
         system
             .second_order_jacobian(t, y, fy, &mut a_q, &mut a_v)
             .map_err(|e| e.at(CallbackKind::Jacobian, t))?;
-        check_finite_matrix(t, &a_q)?;
-        check_finite_matrix(t, &a_v)
+        a_q.check_finite(t)?;
+        a_v.check_finite(t)
     })
 }
 
@@ -187,7 +196,7 @@ unsafe extern "C" fn root_fn<S: OdeSystem>(
 /// last, so no SUNDIALS object outlives what it refers to.
 pub struct Cvode<S: OdeSystem> {
     mem: IntegratorMem,
-    _linear_solver: LinearSolver,
+    linear_solver: LinearSolver,
     y: NVec,
     user: UserBox<UserData<S>>,
     ctx: Context,
@@ -202,7 +211,7 @@ unsafe impl<S: OdeSystem + Send> Send for Cvode<S> {}
 /// The Newton linear solver in use (kept alive for the integrator).
 enum LinearSolver {
     Dense { _solver: DenseLinearSolver },
-    Structured { _solver: StructuredLinearSolver },
+    Structured { solver: StructuredLinearSolver },
 }
 
 /// Create the Newton linear solver and attach it (with the Jacobian callback,
@@ -210,31 +219,43 @@ enum LinearSolver {
 ///
 /// This is the single place the linear solver is chosen: the structured one
 /// (`structured.rs`) when the system reports `second_order() == Some(n)` with
-/// `2n` states, else the dense LU.
-fn attach_linear_solver<S: OdeSystem>(
+/// `2n` states, dense or sparse as `storage` and the system's pattern say, else the
+/// dense LU.
+fn attachlinear_solver<S: OdeSystem>(
     mem: &IntegratorMem,
     ctx: &Context,
     y: &NVec,
     t0: f64,
-    has_jacobian: bool,
-    second_order: Option<usize>,
+    system: &S,
+    storage: StructuredStorage,
 ) -> Result<LinearSolver, SolverError> {
+    let second_order = system.second_order();
     if let Some(n) = second_order.filter(|&n| 2 * n == y.as_slice().len()) {
-        let lin = StructuredLinearSolver::new(ctx, n)?;
+        let pattern = match (storage, system.second_order_pattern()) {
+            (StructuredStorage::Dense, _) => None,
+            (StructuredStorage::Sparse, None) => {
+                return Err(SolverError::InvalidInput(
+                    "sparse structured storage needs the system's second_order_pattern()".into(),
+                ))
+            }
+            (StructuredStorage::Sparse, p) => p,
+            (StructuredStorage::Auto, p) => p.filter(StructuredStorage::prefers_sparse),
+        };
+        let lin = StructuredLinearSolver::new(ctx, n, pattern.as_ref())?;
         // SAFETY: valid memory, solver and matrix; they outlive the memory.
         let flag = unsafe { ffi::CVodeSetLinearSolver(mem.raw(), lin.solver(), lin.matrix()) };
         check_setup("CVodeSetLinearSolver", flag, t0, ctx)?;
         // SAFETY: valid memory; `block_jac_fn::<S>` matches the user data type.
         let flag = unsafe { ffi::CVodeSetJacFn(mem.raw(), Some(block_jac_fn::<S>)) };
         check_setup("CVodeSetJacFn", flag, t0, ctx)?;
-        return Ok(LinearSolver::Structured { _solver: lin });
+        return Ok(LinearSolver::Structured { solver: lin });
     }
     let lin = DenseLinearSolver::new(ctx, y)?;
     // SAFETY: valid memory, solver and matrix; they outlive the memory (see
     // the field order of `Cvode`).
     let flag = unsafe { ffi::CVodeSetLinearSolver(mem.raw(), lin.solver(), lin.matrix()) };
     check_setup("CVodeSetLinearSolver", flag, t0, ctx)?;
-    if has_jacobian {
+    if system.has_jacobian() {
         // SAFETY: valid memory; `jac_fn::<S>` matches the user data type.
         let flag = unsafe { ffi::CVodeSetJacFn(mem.raw(), Some(jac_fn::<S>)) };
         check_setup("CVodeSetJacFn", flag, t0, ctx)?;
@@ -274,9 +295,7 @@ impl<S: OdeSystem> Cvode<S> {
             )));
         }
         opts.validate(n)?;
-        let has_jacobian = system.has_jacobian();
         let nroots = system.num_roots();
-        let second_order = system.second_order();
         let ctx = Context::new()?;
         let y = NVec::from_slice(&ctx, y0)?;
         // SAFETY: valid context.
@@ -286,7 +305,7 @@ impl<S: OdeSystem> Cvode<S> {
         let flag = unsafe { ffi::CVodeInit(mem.raw(), Some(rhs_fn::<S>), t0, y.raw()) };
         check_setup("CVodeInit", flag, t0, &ctx)?;
         let linear_solver =
-            attach_linear_solver::<S>(&mem, &ctx, &y, t0, has_jacobian, second_order)?;
+            attachlinear_solver(&mem, &ctx, &y, t0, &system, opts.structured_storage)?;
         let user = UserBox::new(UserData {
             system,
             n,
@@ -295,7 +314,7 @@ impl<S: OdeSystem> Cvode<S> {
         });
         let solver = Cvode {
             mem,
-            _linear_solver: linear_solver,
+            linear_solver: linear_solver,
             y,
             user,
             ctx,
@@ -484,6 +503,17 @@ impl<S: OdeSystem> Cvode<S> {
             root_evals: m.counter(ffi::CVodeGetNumGEvals),
             last_step: m.real(ffi::CVodeGetLastStep),
             current_time: m.real(ffi::CVodeGetCurrentTime),
+        }
+    }
+
+    /// The Newton linear solver chosen at construction.
+    pub fn newton_solver(&self) -> NewtonSolver {
+        match &self.linear_solver {
+            LinearSolver::Dense { .. } => NewtonSolver::Dense,
+            LinearSolver::Structured { solver } => match solver.storage() {
+                StructuredStorage::Sparse => NewtonSolver::StructuredSparse,
+                _ => NewtonSolver::StructuredDense,
+            },
         }
     }
 

@@ -2,8 +2,9 @@
 //!
 //! [`Cvode`] integrates explicit ODEs `y' = f(t, y)` described by an
 //! [`OdeSystem`]; [`Ida`] integrates implicit DAEs `F(t, y, y') = 0` described
-//! by a [`DaeSystem`]. Both use BDF with Newton iteration and the dense direct
-//! linear solver, support output at requested times, stop times, root finding
+//! by a [`DaeSystem`]. Both use BDF with Newton iteration and a direct linear
+//! solver (dense LU; for second-order ODE systems CVODE can use the structured n x n
+//! solver, with dense or sparse storage), support output at requested times, stop times, root finding
 //! and re-initialisation, and turn every SUNDIALS failure, callback error,
 //! callback panic and non-finite callback output into a [`SolverError`].
 //!
@@ -22,8 +23,9 @@ mod structured;
 mod sys;
 
 pub use common::{
-    CallbackError, CallbackKind, DenseMut, RootDirection, RootEvent, SolverError, SolverOptions,
-    Stats, Step, StepKind, Tolerance, DEFAULT_MAX_STEPS,
+    BlockMut, CallbackError, CallbackKind, DenseMut, NewtonSolver, RootDirection, RootEvent,
+    SolverError, SolverOptions, SparsityPattern, Stats, Step, StepKind, StructuredStorage,
+    Tolerance, DEFAULT_MAX_STEPS,
 };
 pub use cvode::{Cvode, OdeSystem};
 pub use ida::{DaeSystem, Ida};

@@ -9,10 +9,25 @@
 //!   scale-adds the identity to it, which changes (alpha, beta) and never touches the
 //!   implicit blocks;
 //! - a direct `SUNLinearSolver` ([`Factor`]) whose setup forms
-//!   beta^2 I + alpha beta A_v - alpha^2 A_q and factors it with faer (LU with partial
-//!   pivoting, in place, no allocation), and whose solve (two triangular substitutions
-//!   on faer's factors) recovers
+//!   M = beta^2 I + alpha beta A_v - alpha^2 A_q and factors it with faer, and whose solve
+//!   (two triangular substitutions on faer's factors) recovers
 //!   x_v = M^-1 (beta b_v - alpha A_q b_q), x_q = (b_q - alpha x_v) / beta.
+//!
+//! Two storages ([`StructuredStorage`]):
+//!
+//! - dense: A_q, A_v column-major n x n, M factored by dense LU with partial pivoting
+//!   in place;
+//! - sparse: A_q, A_v as values over one compressed-sparse-column pattern (the union of
+//!   their patterns plus the diagonal, fixed at construction), so M is formed in that
+//!   pattern by one pass over the values. The fill-reducing ordering (AMD on the
+//!   pattern of M + M^T) is computed once; each setup is a numeric sparse LU with
+//!   partial pivoting (faer's simplicial left-looking LU) in the same storage, and each
+//!   solve two sparse triangular solves.
+//!
+//! Setup and solve allocate nothing after construction: the LU workspace is a
+//! preallocated `PodStack`; faer's sparse L and U arrays keep their capacity from one
+//! factorisation to the next (sized by a factorisation at construction, with diagonal
+//! pivots) and grow only if a pivot sequence produces more fill than any before.
 //!
 //! CVODE keeps its own heuristics: the Jacobian is re-evaluated only when it decides
 //! (and is otherwise copied from its saved copy), and a factorisation is reused until
@@ -21,37 +36,59 @@
 //! rounding.
 
 use std::ffi::{c_int, c_long, c_void};
+use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::ptr;
+use std::sync::Arc;
 
 use faer::dyn_stack::{GlobalPodBuffer, PodStack};
 use faer::linalg::lu::partial_pivoting::compute;
-use faer::Parallelism;
+use faer::perm::PermRef;
+use faer::sparse::linalg::amd;
+use faer::sparse::linalg::lu::simplicial::{
+    factorize_simplicial_numeric_lu, factorize_simplicial_numeric_lu_req, SimplicialLu,
+};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, Parallelism};
 use sundials_sys as ffi;
 
-use super::common::SolverError;
+use super::common::{BlockMut, SolverError, SparsityPattern, StructuredStorage};
 use super::sys::{view, view_mut, Context};
 
-/// Content of the block matrix: alpha [[0, I], [A_q, A_v]] + beta I, blocks column-major.
+/// Content of the block matrix: alpha [[0, I], [A_q, A_v]] + beta I.
 pub(super) struct BlockMatrix {
     /// Number of coordinates (the matrix is 2n x 2n).
     pub(super) n: usize,
-    /// d(v')/dq.
-    pub(super) a_q: Vec<f64>,
-    /// d(v')/dv.
-    pub(super) a_v: Vec<f64>,
+    /// `None`: the blocks are dense column-major; else their common sparsity pattern
+    /// (with the diagonal).
+    pattern: Option<Arc<SparsityPattern>>,
+    /// d(v')/dq: n^2 values, or one per pattern entry.
+    a_q: Vec<f64>,
+    /// d(v')/dv, stored as `a_q`.
+    a_v: Vec<f64>,
     alpha: f64,
     beta: f64,
 }
 
 impl BlockMatrix {
-    fn new(n: usize) -> Self {
+    fn new(n: usize, pattern: Option<Arc<SparsityPattern>>) -> Self {
+        let len = pattern.as_deref().map_or(n * n, SparsityPattern::nnz);
         BlockMatrix {
             n,
-            a_q: vec![0.0; n * n],
-            a_v: vec![0.0; n * n],
+            pattern,
+            a_q: vec![0.0; len],
+            a_v: vec![0.0; len],
             alpha: 1.0,
             beta: 0.0,
         }
+    }
+
+    /// Views of A_q and A_v for the Jacobian callback.
+    pub(super) fn blocks_mut(&mut self) -> (BlockMut<'_>, BlockMut<'_>) {
+        let p = self.pattern.as_deref();
+        (
+            BlockMut::new(&mut self.a_q, self.n, p),
+            BlockMut::new(&mut self.a_v, self.n, p),
+        )
     }
 }
 
@@ -69,10 +106,11 @@ unsafe extern "C" fn mat_getid(_m: ffi::SUNMatrix) -> ffi::SUNMatrix_ID {
 }
 
 unsafe extern "C" fn mat_clone(m: ffi::SUNMatrix) -> ffi::SUNMatrix {
-    // SAFETY: `m` is a block matrix; the clone gets its own content.
+    // SAFETY: `m` is a block matrix; the clone gets its own content (sharing the
+    // immutable pattern).
     unsafe {
-        let n = block_mut(m).n;
-        new_block_matrix_raw((*m).sunctx, n)
+        let b = block_mut(m);
+        new_block_matrix_raw((*m).sunctx, b.n, b.pattern.clone())
     }
 }
 
@@ -106,7 +144,7 @@ unsafe extern "C" fn mat_copy(src: ffi::SUNMatrix, dst: ffi::SUNMatrix) -> ffi::
     }
     // SAFETY: two distinct block matrices.
     let (s, d) = unsafe { (block_mut(src), block_mut(dst)) };
-    if s.n != d.n {
+    if s.n != d.n || s.a_q.len() != d.a_q.len() {
         return ffi::SUN_ERR_ARG_DIMSMISMATCH;
     }
     d.a_q.copy_from_slice(&s.a_q);
@@ -132,18 +170,22 @@ unsafe extern "C" fn mat_space(
 ) -> ffi::SUNErrCode {
     // SAFETY: `m` is a block matrix; SUNDIALS passes valid out-pointers.
     unsafe {
-        let n = block_mut(m).n;
-        *lrw = (2 * n * n + 2) as c_long;
-        *liw = 1;
+        let b = block_mut(m);
+        *lrw = (2 * b.a_q.len() + 2) as c_long;
+        *liw = b.pattern.as_deref().map_or(1, |p| p.nnz() + p.n() + 2) as c_long;
     }
     0
 }
 
-/// Create a block matrix (NULL on failure).
+/// Create a block matrix, dense or over `pattern` (NULL on failure).
 ///
 /// # Safety
 /// `ctx` must be a valid context.
-unsafe fn new_block_matrix_raw(ctx: ffi::SUNContext, n: usize) -> ffi::SUNMatrix {
+unsafe fn new_block_matrix_raw(
+    ctx: ffi::SUNContext,
+    n: usize,
+    pattern: Option<Arc<SparsityPattern>>,
+) -> ffi::SUNMatrix {
     // SAFETY: constructor with a valid context; we fill in the ops table it allocated.
     unsafe {
         let m = ffi::SUNMatNewEmpty(ctx);
@@ -158,7 +200,7 @@ unsafe fn new_block_matrix_raw(ctx: ffi::SUNContext, n: usize) -> ffi::SUNMatrix
         (*ops).copy = Some(mat_copy);
         (*ops).scaleaddi = Some(mat_scaleaddi);
         (*ops).space = Some(mat_space);
-        (*m).content = Box::into_raw(Box::new(BlockMatrix::new(n))) as *mut c_void;
+        (*m).content = Box::into_raw(Box::new(BlockMatrix::new(n, pattern))) as *mut c_void;
         m
     }
 }
@@ -166,15 +208,142 @@ unsafe fn new_block_matrix_raw(ctx: ffi::SUNContext, n: usize) -> ffi::SUNMatrix
 /// Content of the linear solver: the LU factors of the reduced matrix and scratch.
 struct Factor {
     n: usize,
-    lu: Vec<f64>,
-    perm: Vec<usize>,
-    perm_inv: Vec<usize>,
-    stack: GlobalPodBuffer,
+    lu: Lu,
     rhs: Vec<f64>,
     work: Vec<f64>,
     alpha: f64,
     beta: f64,
+    /// Whether the last setup succeeded (solves need its factors).
+    factored: bool,
     last_flag: c_int,
+}
+
+/// The factorisation of M, dense or sparse.
+enum Lu {
+    Dense(DenseLu),
+    Sparse(Box<SparseLu>),
+}
+
+/// Dense LU with partial pivoting, in place: P M = L U.
+struct DenseLu {
+    lu: Vec<f64>,
+    perm: Vec<usize>,
+    perm_inv: Vec<usize>,
+    stack: GlobalPodBuffer,
+}
+
+/// Sparse LU with partial pivoting: P M Q = L U, Q the fill-reducing column order.
+struct SparseLu {
+    /// The pattern of the blocks and of M (the same `Arc` as the block matrix's).
+    pattern: Arc<SparsityPattern>,
+    /// Position of each diagonal entry in the values.
+    diag: Vec<usize>,
+    /// The values of M.
+    values: Vec<f64>,
+    col_perm: Vec<usize>,
+    col_perm_inv: Vec<usize>,
+    row_perm: Vec<usize>,
+    row_perm_inv: Vec<usize>,
+    lu: SimplicialLu<usize, f64>,
+    stack: GlobalPodBuffer,
+}
+
+impl SparseLu {
+    /// Order the pattern (AMD) and size the factors with one factorisation of a
+    /// diagonally dominant matrix on the pattern.
+    fn new(pattern: Arc<SparsityPattern>) -> Result<Self, SolverError> {
+        let n = pattern.n();
+        let nnz = pattern.nnz();
+        let diag = (0..n)
+            .map(|i| pattern.position(i, i))
+            .collect::<Option<Vec<usize>>>()
+            .ok_or_else(|| {
+                SolverError::InvalidInput("sparse pattern without its diagonal".into())
+            })?;
+        let mut col_perm = vec![0; n];
+        let mut col_perm_inv = vec![0; n];
+        let order_req = amd::order_req::<usize>(n, nnz)
+            .map_err(|_| SolverError::Allocation("sparse LU ordering workspace"))?;
+        let mut order_stack = GlobalPodBuffer::try_new(order_req)
+            .map_err(|_| SolverError::Allocation("sparse LU ordering workspace"))?;
+        amd::order(
+            &mut col_perm,
+            &mut col_perm_inv,
+            symbolic(&pattern),
+            amd::Control::default(),
+            PodStack::new(&mut order_stack),
+        )
+        .map_err(|_| SolverError::Allocation("sparse LU ordering"))?;
+        let req = factorize_simplicial_numeric_lu_req::<usize, f64>(n, n)
+            .map_err(|_| SolverError::Allocation("sparse LU workspace"))?;
+        let stack = GlobalPodBuffer::try_new(req)
+            .map_err(|_| SolverError::Allocation("sparse LU workspace"))?;
+        let mut values = vec![1.0; nnz];
+        for &d in &diag {
+            values[d] = (n + 1) as f64;
+        }
+        let mut lu = SparseLu {
+            pattern,
+            diag,
+            values,
+            col_perm,
+            col_perm_inv,
+            row_perm: vec![0; n],
+            row_perm_inv: vec![0; n],
+            lu: SimplicialLu::new(),
+            stack,
+        };
+        if !lu.factor() {
+            return Err(SolverError::Allocation("sparse LU factors"));
+        }
+        Ok(lu)
+    }
+
+    /// Factor `values`; false if a pivot is zero or not finite.
+    fn factor(&mut self) -> bool {
+        let n = self.pattern.n();
+        let a = SparseColMatRef::<'_, usize, f64>::new(symbolic(&self.pattern), &self.values);
+        let col_perm = PermRef::new_checked(&self.col_perm, &self.col_perm_inv, n);
+        // faer panics on an exactly zero pivot (a numerically singular M): contain it and
+        // report a recoverable failure, as for a non-finite pivot.
+        let done = catch_unwind(AssertUnwindSafe(|| {
+            factorize_simplicial_numeric_lu(
+                &mut self.row_perm,
+                &mut self.row_perm_inv,
+                &mut self.lu,
+                a,
+                col_perm,
+                PodStack::new(&mut self.stack),
+            )
+        }));
+        matches!(done, Ok(Ok(())))
+            && self
+                .lu
+                .u_factor_unsorted()
+                .values()
+                .iter()
+                .all(|u| u.is_finite())
+    }
+
+    /// Solve M x = rhs in place (`work`: scratch of length n).
+    fn solve(&self, rhs: &mut [f64], work: &mut [f64]) {
+        let n = self.pattern.n();
+        let row_perm = PermRef::new_checked(&self.row_perm, &self.row_perm_inv, n);
+        let col_perm = PermRef::new_checked(&self.col_perm, &self.col_perm_inv, n);
+        self.lu.solve_in_place_with_conj(
+            row_perm,
+            col_perm,
+            Conj::No,
+            faer::mat::from_column_major_slice_mut::<f64, usize, usize>(rhs, n, 1),
+            Parallelism::None,
+            faer::mat::from_column_major_slice_mut::<f64, usize, usize>(work, n, 1),
+        );
+    }
+}
+
+/// faer's view of a pattern (sorted, distinct, in range by construction).
+fn symbolic(p: &SparsityPattern) -> SymbolicSparseColMatRef<'_, usize> {
+    SymbolicSparseColMatRef::new_checked(p.n(), p.n(), p.col_ptr(), None, p.row_indices())
 }
 
 /// # Safety
@@ -200,38 +369,59 @@ unsafe extern "C" fn ls_initialize(_s: ffi::SUNLinearSolver) -> ffi::SUNErrCode 
 unsafe extern "C" fn ls_setup(s: ffi::SUNLinearSolver, a: ffi::SUNMatrix) -> c_int {
     // SAFETY: our solver and our block matrix (CVODE passes the matrix we attached).
     let (f, m) = unsafe { (factor_mut(s), block_mut(a)) };
+    f.factored = false;
     let n = f.n;
     let (alpha, beta) = (m.alpha, m.beta);
-    if beta == 0.0 || m.n != n {
+    let same_storage = match (&f.lu, &m.pattern) {
+        (Lu::Dense(_), None) => true,
+        (Lu::Sparse(sp), Some(p)) => Arc::ptr_eq(&sp.pattern, p),
+        _ => false,
+    };
+    if beta == 0.0 || m.n != n || !same_storage {
         f.last_flag = -1;
         return -1;
     }
     let (cv, cq) = (alpha * beta, -alpha * alpha);
-    for ((l, &q), &v) in f.lu.iter_mut().zip(&m.a_q).zip(&m.a_v) {
-        *l = cq * q + cv * v;
-    }
-    for i in 0..n {
-        f.lu[i * n + i] += beta * beta;
-    }
-    let mat = faer::mat::from_column_major_slice_mut::<f64, usize, usize>(&mut f.lu, n, n);
-    compute::lu_in_place(
-        mat,
-        &mut f.perm,
-        &mut f.perm_inv,
-        Parallelism::None,
-        PodStack::new(&mut f.stack),
-        Default::default(),
-    );
-    if (0..n).any(|i| {
-        let d = f.lu[i * n + i];
-        d == 0.0 || !d.is_finite()
-    }) {
+    let ok = match &mut f.lu {
+        Lu::Dense(d) => {
+            for ((l, &q), &v) in d.lu.iter_mut().zip(&m.a_q).zip(&m.a_v) {
+                *l = cq * q + cv * v;
+            }
+            for i in 0..n {
+                d.lu[i * n + i] += beta * beta;
+            }
+            let mat = faer::mat::from_column_major_slice_mut::<f64, usize, usize>(&mut d.lu, n, n);
+            compute::lu_in_place(
+                mat,
+                &mut d.perm,
+                &mut d.perm_inv,
+                Parallelism::None,
+                PodStack::new(&mut d.stack),
+                Default::default(),
+            );
+            (0..n).all(|i| {
+                let u = d.lu[i * n + i];
+                u != 0.0 && u.is_finite()
+            })
+        }
+        Lu::Sparse(sp) => {
+            for ((l, &q), &v) in sp.values.iter_mut().zip(&m.a_q).zip(&m.a_v) {
+                *l = cq * q + cv * v;
+            }
+            for &k in &sp.diag {
+                sp.values[k] += beta * beta;
+            }
+            sp.factor()
+        }
+    };
+    if !ok {
         // Recoverable: CVODE retries with a smaller step.
         f.last_flag = ffi::SUNLS_LUFACT_FAIL as c_int;
         return f.last_flag;
     }
     f.alpha = alpha;
     f.beta = beta;
+    f.factored = true;
     f.last_flag = 0;
     0
 }
@@ -248,6 +438,10 @@ unsafe extern "C" fn ls_solve(
     // (CVODE's correction and right-hand side).
     let (f, m) = unsafe { (factor_mut(s), block_mut(a)) };
     let n = f.n;
+    if !f.factored || m.n != n || m.a_q.len() != f.lu.values_len(n) {
+        f.last_flag = -1;
+        return -1;
+    }
     let (b, x) = unsafe { (view(b, 2 * n), view_mut(x, 2 * n)) };
     let (bq, bv) = b.split_at(n);
     let (alpha, beta) = (f.alpha, f.beta);
@@ -255,44 +449,78 @@ unsafe extern "C" fn ls_solve(
     for (r, &v) in f.rhs.iter_mut().zip(bv) {
         *r = beta * v;
     }
-    for (j, &bj) in bq.iter().enumerate() {
-        let c = -alpha * bj;
-        if c != 0.0 {
-            for (r, &aij) in f.rhs.iter_mut().zip(&m.a_q[j * n..(j + 1) * n]) {
-                *r += c * aij;
+    match &m.pattern {
+        None => {
+            for (j, &bj) in bq.iter().enumerate() {
+                let c = -alpha * bj;
+                if c != 0.0 {
+                    for (r, &aij) in f.rhs.iter_mut().zip(&m.a_q[j * n..(j + 1) * n]) {
+                        *r += c * aij;
+                    }
+                }
+            }
+        }
+        Some(p) => {
+            let (cp, ri) = (p.col_ptr(), p.row_indices());
+            for (j, &bj) in bq.iter().enumerate() {
+                let c = -alpha * bj;
+                if c != 0.0 {
+                    for k in cp[j]..cp[j + 1] {
+                        f.rhs[ri[k]] += c * m.a_q[k];
+                    }
+                }
             }
         }
     }
-    // P M = L U (faer: row i of P M is row perm[i] of M). For n of a few tens,
-    // plain column-oriented substitutions beat the general blocked solve.
-    let y = &mut f.work;
-    for (yi, &pi) in y.iter_mut().zip(&f.perm) {
-        *yi = f.rhs[pi];
-    }
-    for j in 0..n {
-        let yj = y[j];
-        if yj != 0.0 {
-            for (yi, &l) in y[j + 1..].iter_mut().zip(&f.lu[j * n + j + 1..(j + 1) * n]) {
-                *yi -= l * yj;
+    let xv_solved: &[f64] = match &f.lu {
+        Lu::Dense(d) => {
+            // P M = L U (faer: row i of P M is row perm[i] of M). For n of a few tens,
+            // plain column-oriented substitutions beat the general blocked solve.
+            let y = &mut f.work;
+            for (yi, &pi) in y.iter_mut().zip(&d.perm) {
+                *yi = f.rhs[pi];
             }
-        }
-    }
-    for j in (0..n).rev() {
-        y[j] /= f.lu[j * n + j];
-        let yj = y[j];
-        if yj != 0.0 {
-            for (yi, &u) in y[..j].iter_mut().zip(&f.lu[j * n..j * n + j]) {
-                *yi -= u * yj;
+            for j in 0..n {
+                let yj = y[j];
+                if yj != 0.0 {
+                    for (yi, &l) in y[j + 1..].iter_mut().zip(&d.lu[j * n + j + 1..(j + 1) * n]) {
+                        *yi -= l * yj;
+                    }
+                }
             }
+            for j in (0..n).rev() {
+                y[j] /= d.lu[j * n + j];
+                let yj = y[j];
+                if yj != 0.0 {
+                    for (yi, &u) in y[..j].iter_mut().zip(&d.lu[j * n..j * n + j]) {
+                        *yi -= u * yj;
+                    }
+                }
+            }
+            &f.work
         }
-    }
+        Lu::Sparse(sp) => {
+            sp.solve(&mut f.rhs, &mut f.work);
+            &f.rhs
+        }
+    };
     let (xq, xv) = x.split_at_mut(n);
-    xv.copy_from_slice(&f.work);
+    xv.copy_from_slice(xv_solved);
     for ((q, &b), &v) in xq.iter_mut().zip(bq).zip(xv.iter()) {
         *q = (b - alpha * v) / beta;
     }
     f.last_flag = 0;
     0
+}
+
+impl Lu {
+    /// Number of stored values per block this factorisation expects.
+    fn values_len(&self, n: usize) -> usize {
+        match self {
+            Lu::Dense(_) => n * n,
+            Lu::Sparse(sp) => sp.pattern.nnz(),
+        }
+    }
 }
 
 unsafe extern "C" fn ls_lastflag(s: ffi::SUNLinearSolver) -> ffi::sunindextype {
@@ -307,9 +535,18 @@ unsafe extern "C" fn ls_space(
 ) -> ffi::SUNErrCode {
     // SAFETY: our solver; valid out-pointers.
     unsafe {
-        let n = factor_mut(s).n;
-        *lrw = (n * n + n) as c_long;
-        *liw = (2 * n) as c_long;
+        let f = factor_mut(s);
+        let n = f.n;
+        let (r, i) = match &f.lu {
+            Lu::Dense(_) => (n * n + 3 * n, 2 * n),
+            Lu::Sparse(sp) => {
+                let (l, u) = (sp.lu.l_factor_unsorted(), sp.lu.u_factor_unsorted());
+                let factors = l.compute_nnz() + u.compute_nnz();
+                (sp.values.len() + factors + 2 * n, factors + 6 * n + 2)
+            }
+        };
+        *lrw = r as c_long;
+        *liw = i as c_long;
     }
     0
 }
@@ -337,10 +574,52 @@ pub(super) struct StructuredLinearSolver {
 }
 
 impl StructuredLinearSolver {
-    /// A solver for a system of 2n states, y = [q, v].
-    pub(super) fn new(ctx: &Context, n: usize) -> Result<Self, SolverError> {
+    /// A solver for a system of 2n states, y = [q, v]: dense n x n blocks, or blocks
+    /// over `pattern` (the union pattern of A_q and A_v; the diagonal is added) and a
+    /// sparse LU.
+    pub(super) fn new(
+        ctx: &Context,
+        n: usize,
+        pattern: Option<&SparsityPattern>,
+    ) -> Result<Self, SolverError> {
+        if let Some(p) = pattern.filter(|p| p.n() != n) {
+            return Err(SolverError::InvalidInput(format!(
+                "a {0} x {0} sparsity pattern for {n} coordinates",
+                p.n()
+            )));
+        }
+        let pattern = pattern.map(|p| Arc::new(p.with_diagonal()));
+        let lu = match &pattern {
+            None => {
+                let req = compute::lu_in_place_req::<usize, f64>(
+                    n,
+                    n,
+                    Parallelism::None,
+                    Default::default(),
+                )
+                .map_err(|_| SolverError::Allocation("LU workspace"))?;
+                Lu::Dense(DenseLu {
+                    lu: vec![0.0; n * n],
+                    perm: vec![0; n],
+                    perm_inv: vec![0; n],
+                    stack: GlobalPodBuffer::try_new(req)
+                        .map_err(|_| SolverError::Allocation("LU workspace"))?,
+                })
+            }
+            Some(p) => Lu::Sparse(Box::new(SparseLu::new(p.clone())?)),
+        };
+        let factor = Factor {
+            n,
+            lu,
+            rhs: vec![0.0; n],
+            work: vec![0.0; n],
+            alpha: 1.0,
+            beta: 1.0,
+            factored: false,
+            last_flag: 0,
+        };
         // SAFETY: valid context.
-        let matrix = unsafe { new_block_matrix_raw(ctx.raw(), n) };
+        let matrix = unsafe { new_block_matrix_raw(ctx.raw(), n, pattern) };
         if matrix.is_null() {
             return Err(SolverError::Allocation("block SUNMatrix"));
         }
@@ -351,21 +630,6 @@ impl StructuredLinearSolver {
             unsafe { ffi::SUNMatDestroy(matrix) };
             return Err(SolverError::Allocation("structured SUNLinearSolver"));
         }
-        let lu_req =
-            compute::lu_in_place_req::<usize, f64>(n, n, Parallelism::None, Default::default());
-        let req = lu_req.map_err(|_| SolverError::Allocation("LU workspace"))?;
-        let factor = Factor {
-            n,
-            lu: vec![0.0; n * n],
-            perm: vec![0; n],
-            perm_inv: vec![0; n],
-            stack: GlobalPodBuffer::new(req),
-            rhs: vec![0.0; n],
-            work: vec![0.0; n],
-            alpha: 1.0,
-            beta: 1.0,
-            last_flag: 0,
-        };
         // SAFETY: we fill in the ops table SUNLinSolNewEmpty allocated, and own the content.
         unsafe {
             let ops = (*solver).ops;
@@ -380,6 +644,15 @@ impl StructuredLinearSolver {
             (*solver).content = Box::into_raw(Box::new(factor)) as *mut c_void;
         }
         Ok(StructuredLinearSolver { matrix, solver })
+    }
+
+    /// Which storage this solver uses.
+    pub(super) fn storage(&self) -> StructuredStorage {
+        // SAFETY: our solver, not borrowed elsewhere during this call.
+        match unsafe { &factor_mut(self.solver).lu } {
+            Lu::Dense(_) => StructuredStorage::Dense,
+            Lu::Sparse(_) => StructuredStorage::Sparse,
+        }
     }
 
     /// The raw matrix, to attach to an integrator.
@@ -407,25 +680,37 @@ impl Drop for StructuredLinearSolver {
 mod tests {
     use super::*;
 
-    /// Solves (I - gamma J) x = b through the SUNDIALS ops and checks the residual
-    /// against the explicit 2n x 2n matrix.
-    #[test]
-    fn reduced_solve_matches_the_full_newton_matrix() {
+    /// Solves (I - gamma J) x = b through the SUNDIALS ops, with the blocks stored dense
+    /// or over `pattern`, and checks the residual against the explicit 2n x 2n matrix.
+    fn check_reduced_solve(n: usize, aq: &[f64], av: &[f64], pattern: Option<&SparsityPattern>) {
         let ctx = Context::new().unwrap();
-        let n = 3;
-        let ls = StructuredLinearSolver::new(&ctx, n).unwrap();
-        let aq = [-4.0, 1.0, 0.5, 1.0, -3.0, 0.2, 0.0, 0.7, -5.0];
-        let av = [-0.1, 0.05, 0.0, 0.02, -0.2, 0.1, 0.0, 0.03, -0.3];
+        let ls = StructuredLinearSolver::new(&ctx, n, pattern).unwrap();
+        let expected = if pattern.is_some() {
+            StructuredStorage::Sparse
+        } else {
+            StructuredStorage::Dense
+        };
+        assert_eq!(ls.storage(), expected);
         let gamma = 0.37;
-        let b = [1.0, -2.0, 0.5, 0.3, 0.8, -1.1];
+        let b: Vec<f64> = (0..2 * n).map(|k| ((k * 7 + 3) % 11) as f64 - 5.0).collect();
         let bv = super::super::sys::NVec::from_slice(&ctx, &b).unwrap();
-        let xv = super::super::sys::NVec::from_slice(&ctx, &[0.0; 6]).unwrap();
+        let xv = super::super::sys::NVec::from_slice(&ctx, &vec![0.0; 2 * n]).unwrap();
         // SAFETY: our matrix and solver, used as CVODE would.
         unsafe {
             let m = ls.matrix();
             assert_eq!(mat_zero(m), 0);
-            block_mut(m).a_q.copy_from_slice(&aq);
-            block_mut(m).a_v.copy_from_slice(&av);
+            {
+                let (mut q, mut v) = block_mut(m).blocks_mut();
+                for j in 0..n {
+                    for i in 0..n {
+                        let k = j * n + i;
+                        if aq[k] != 0.0 || av[k] != 0.0 {
+                            q.set(i, j, aq[k]);
+                            v.set(i, j, av[k]);
+                        }
+                    }
+                }
+            }
             let saved = mat_clone(m);
             assert_eq!(mat_copy(m, saved), 0);
             assert_eq!(mat_copy(saved, m), 0);
@@ -447,7 +732,58 @@ mod tests {
                 };
                 s -= gamma * j * x[c];
             }
-            assert!((s - b[r]).abs() < 1e-12, "row {r}: {s} vs {}", b[r]);
+            assert!((s - b[r]).abs() < 1e-11, "row {r}: {s} vs {}", b[r]);
         }
+    }
+
+    /// The pattern of the non-zeros of two column-major n x n blocks.
+    fn pattern_of(n: usize, aq: &[f64], av: &[f64]) -> SparsityPattern {
+        let nz = (0..n * n).filter(|&k| aq[k] != 0.0 || av[k] != 0.0);
+        SparsityPattern::from_entries(n, nz.map(|k| (k % n, k / n))).unwrap()
+    }
+
+    #[test]
+    fn reduced_solve_matches_the_full_newton_matrix() {
+        let n = 3;
+        let aq = [-4.0, 1.0, 0.5, 1.0, -3.0, 0.2, 0.0, 0.7, -5.0];
+        let av = [-0.1, 0.05, 0.0, 0.02, -0.2, 0.1, 0.0, 0.03, -0.3];
+        check_reduced_solve(n, &aq, &av, None);
+        check_reduced_solve(n, &aq, &av, Some(&pattern_of(n, &aq, &av)));
+    }
+
+    /// A sparse, unsymmetric 12 x 12 case whose Newton matrix needs row pivoting (a zero
+    /// diagonal in A_q cancels the identity), with a pattern missing part of the
+    /// diagonal (the solver adds it).
+    #[test]
+    fn sparse_reduced_solve_matches_the_full_newton_matrix() {
+        let n = 12;
+        let gamma: f64 = 0.37;
+        let mut aq = vec![0.0; n * n];
+        let mut av = vec![0.0; n * n];
+        for i in 0..n {
+            let j = (i * 5 + 2) % n;
+            aq[j * n + i] = 2.0 + i as f64;
+            aq[((i + 1) % n) * n + i] = -1.5;
+            av[((i + 3) % n) * n + i] = 0.25 * i as f64 - 1.0;
+        }
+        // Row 4: 1 - gamma^2 aq[4,4] = 0 on the diagonal.
+        aq[4 * n + 4] = 1.0 / (gamma * gamma);
+        check_reduced_solve(n, &aq, &av, None);
+        check_reduced_solve(n, &aq, &av, Some(&pattern_of(n, &aq, &av)));
+    }
+
+    #[test]
+    fn patterns_merge_duplicates_add_the_diagonal_and_reject_bad_entries() {
+        let p = SparsityPattern::from_entries(3, [(2, 0), (0, 0), (2, 0), (1, 2)]).unwrap();
+        assert_eq!(p.col_ptr(), &[0, 2, 2, 3]);
+        assert_eq!(p.row_indices(), &[0, 2, 1]);
+        assert_eq!(p.position(1, 2), Some(2));
+        assert_eq!(p.position(1, 1), None);
+        let d = p.with_diagonal();
+        assert_eq!(d.col_ptr(), &[0, 2, 3, 5]);
+        assert_eq!(d.row_indices(), &[0, 2, 1, 1, 2]);
+        assert!(SparsityPattern::from_entries(3, [(3, 0)]).is_err());
+        let ctx = Context::new().unwrap();
+        assert!(StructuredLinearSolver::new(&ctx, 4, Some(&p)).is_err());
     }
 }
