@@ -13,8 +13,10 @@
 //! - `work-precision [--t-end S]`: indicator errors against a tight reference (rtol
 //!   1e-8, atol 1e-11; tighter ones fail at a table jump, see docs/performance.md) for
 //!   rtol 1e-3 ... 1e-7 (atol = 1e-3 rtol), with wall time.
-//! - `scaling [--t-end S]`: compile time and run time per simulated second for 3, 4, 8,
-//!   16, 32 planets in one stage and 1, 2, 4, 8 chained stages (model files generated).
+//! - `scaling [--t-end S]`: compile time and run time per simulated second with the
+//!   dense, structured-dense and structured-sparse solvers for 3, 4, 6, 8, 12, 16, 32
+//!   planets in one stage and 1, 2, 3, 4, 8 chained stages (model files generated), with
+//!   the density of the structured pattern and the automatic choice.
 //! - `export [--t-end S] [--out FILE]`: the thesis model's parameters, tables, initial
 //!   state and breakpoints as JSON, for the SciPy peer (`benches/peers/`).
 //!
@@ -28,6 +30,7 @@ use gearc::lang::LoadOptions;
 use gearc::model::InstanceModel;
 use gearc::signal::{amplitude_at, Indicators};
 use gearc::simulate::{simulate, LinearSolver, SimOptions, SimResult};
+use gearc::solver::{SparsityPattern, StructuredStorage};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use thesis::{coord_names, run_floor, ThesisFloor, N};
@@ -413,22 +416,41 @@ fn chain_model(stages: usize, planets: usize) -> String {
     s
 }
 
+/// The structured solver's n x n pattern (A_q and A_v folded onto one pattern, plus the
+/// diagonal), as the simulation builds it.
+fn structured_pattern(c: &CompiledModel) -> SparsityPattern {
+    let n = c.n;
+    let mut entries: Vec<(usize, usize)> = (0..n).map(|i| (i, i)).collect();
+    let mut ev = c.evaluator();
+    let y = vec![0.0; c.state_len()];
+    c.force_jacobian(&mut ev, 0.0, &y, &[], false, |i, j, _| {
+        if j < 2 * n {
+            entries.push((i, j % n))
+        }
+    });
+    SparsityPattern::from_entries(n, entries).expect("the pattern is in range")
+}
+
 fn bench_scaling(args: &[String]) {
     let t_end: f64 = arg(args, "--t-end", 0.05);
     let dir = std::env::temp_dir().join("gearc-scaling");
     std::fs::create_dir_all(&dir).expect("temp dir");
-    let cases: Vec<(String, usize, usize)> = [3, 4, 8, 16, 32]
+    let cases: Vec<(String, usize, usize)> = [3, 4, 6, 8, 12, 16, 32]
         .iter()
         .map(|&p| (format!("1 stage, {p} planets"), 1, p))
         .chain(
-            [1, 2, 4, 8]
+            [1, 2, 3, 4, 8]
                 .iter()
                 .map(|&s| (format!("{s} stage(s), 3 planets"), s, 3)),
         )
         .collect();
     println!("t_end = {t_end} s, rtol 1e-6, atol 1e-9; run times per simulated second");
-    println!("| model | coordinates | compile (ms) | steps / s | dense (s per s) | structured (s per s) | structured / dense |");
-    println!("|---|---|---|---|---|---|---|");
+    println!(
+        "| model | coordinates | pattern density | compile (ms) | steps / s | dense (s per s) \
+         | structured-dense (s per s) | structured-sparse (s per s) | structured-dense / dense \
+         | structured-sparse / structured-dense | auto |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for (name, stages, planets) in cases {
         let path: PathBuf = dir.join(format!("chain_{stages}_{planets}.gear"));
         std::fs::write(&path, chain_model(stages, planets)).expect("write model");
@@ -439,16 +461,28 @@ fn bench_scaling(args: &[String]) {
             compile.push(t0.elapsed().as_secs_f64());
         }
         let p = prepare(&path, None, t_end);
-        let d = run(&p, &sim_opts(t_end, 1e-6, 1e-9, LinearSolver::Dense));
-        let s = run(&p, &sim_opts(t_end, 1e-6, 1e-9, LinearSolver::Structured));
+        let pattern = structured_pattern(&p.compiled);
+        let density = pattern.density();
+        let wall = |ls| run(&p, &sim_opts(t_end, 1e-6, 1e-9, ls));
+        let d = wall(LinearSolver::Dense);
+        let sd = wall(LinearSolver::StructuredDense);
+        let ss = wall(LinearSolver::StructuredSparse);
+        let auto = if StructuredStorage::prefers_sparse(&pattern) {
+            "sparse"
+        } else {
+            "dense"
+        };
         println!(
-            "| {name} | {} | {:.1} | {:.0} | {:.2} | {:.2} | {:.2} |",
+            "| {name} | {} | {:.3} | {:.1} | {:.0} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {auto} |",
             p.compiled.n,
+            density,
             1e3 * median(compile),
-            s.stats.solver.steps as f64 / t_end,
+            sd.stats.solver.steps as f64 / t_end,
             d.stats.wall_time / t_end,
-            s.stats.wall_time / t_end,
-            s.stats.wall_time / d.stats.wall_time
+            sd.stats.wall_time / t_end,
+            ss.stats.wall_time / t_end,
+            sd.stats.wall_time / d.stats.wall_time,
+            ss.stats.wall_time / sd.stats.wall_time,
         );
     }
 }

@@ -1,5 +1,6 @@
-//! The structured (n x n) Newton solver gives the same indicators as the dense one,
-//! within the integration tolerance: thesis model, Case 1 and Case 8 (clearances, roots).
+//! The structured (n x n) Newton solver, with dense and with sparse storage, gives the
+//! same indicators as the dense one, within the integration tolerance: thesis model,
+//! Case 1 and Case 8 (clearances, roots).
 
 use gearc::compile::CompiledModel;
 use gearc::lang::LoadOptions;
@@ -40,20 +41,26 @@ fn indicators(case: &str, ls: LinearSolver) -> ([f64; 3], i64) {
 fn structured_and_dense_indicators_agree() {
     for case in ["1", "8"] {
         let (d, dsteps) = indicators(case, LinearSolver::Dense);
-        let (s, ssteps) = indicators(case, LinearSolver::Structured);
-        for (name, a, b) in [
-            ("RMS", d[0], s[0]),
-            ("kurtosis", d[1], s[1]),
-            ("f_m amplitude", d[2], s[2]),
+        for ls in [
+            LinearSolver::Structured,
+            LinearSolver::StructuredDense,
+            LinearSolver::StructuredSparse,
         ] {
-            let rel = ((a - b) / a).abs();
-            assert!(
-                rel < 1e-4,
-                "case {case}: {name} dense {a} structured {b} ({rel:e})"
-            );
+            let (s, ssteps) = indicators(case, ls);
+            for (name, a, b) in [
+                ("RMS", d[0], s[0]),
+                ("kurtosis", d[1], s[1]),
+                ("f_m amplitude", d[2], s[2]),
+            ] {
+                let rel = ((a - b) / a).abs();
+                assert!(
+                    rel < 1e-4,
+                    "case {case}, {ls:?}: {name} dense {a} structured {b} ({rel:e})"
+                );
+            }
+            // Same Newton iterates up to rounding: the step counts are within 1 %.
+            let ds = (dsteps - ssteps).abs() as f64 / dsteps as f64;
+            assert!(ds < 0.01, "case {case}, {ls:?}: steps {dsteps} vs {ssteps}");
         }
-        // Same Newton iterates up to rounding: the step counts are within 1 %.
-        let ds = (dsteps - ssteps).abs() as f64 / dsteps as f64;
-        assert!(ds < 0.01, "case {case}: steps {dsteps} vs {ssteps}");
     }
 }

@@ -314,7 +314,7 @@ impl<S: OdeSystem> Cvode<S> {
         });
         let solver = Cvode {
             mem,
-            linear_solver: linear_solver,
+            linear_solver,
             y,
             user,
             ctx,

@@ -465,8 +465,9 @@ unsafe extern "C" fn ls_solve(
             for (j, &bj) in bq.iter().enumerate() {
                 let c = -alpha * bj;
                 if c != 0.0 {
-                    for k in cp[j]..cp[j + 1] {
-                        f.rhs[ri[k]] += c * m.a_q[k];
+                    let col = cp[j]..cp[j + 1];
+                    for (&i, &aij) in ri[col.clone()].iter().zip(&m.a_q[col]) {
+                        f.rhs[i] += c * aij;
                     }
                 }
             }
@@ -692,7 +693,9 @@ mod tests {
         };
         assert_eq!(ls.storage(), expected);
         let gamma = 0.37;
-        let b: Vec<f64> = (0..2 * n).map(|k| ((k * 7 + 3) % 11) as f64 - 5.0).collect();
+        let b: Vec<f64> = (0..2 * n)
+            .map(|k| ((k * 7 + 3) % 11) as f64 - 5.0)
+            .collect();
         let bv = super::super::sys::NVec::from_slice(&ctx, &b).unwrap();
         let xv = super::super::sys::NVec::from_slice(&ctx, &vec![0.0; 2 * n]).unwrap();
         // SAFETY: our matrix and solver, used as CVODE would.
