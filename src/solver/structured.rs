@@ -48,7 +48,7 @@ use faer::sparse::linalg::lu::simplicial::{
     factorize_simplicial_numeric_lu, factorize_simplicial_numeric_lu_req, SimplicialLu,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{Conj, Parallelism};
+use faer::Parallelism;
 use sundials_sys as ffi;
 
 use super::common::{BlockMut, SolverError, SparsityPattern, StructuredStorage};
@@ -232,7 +232,17 @@ struct DenseLu {
     stack: GlobalPodBuffer,
 }
 
+/// Relative pivot threshold of a refactorisation: a pivot at least this fraction of the
+/// largest entry below it in its column is kept (threshold partial pivoting, as
+/// UMFPACK's default); a smaller one makes the setup re-pivot with faer.
+const PIVOT_THRESHOLD: f64 = 0.1;
+
 /// Sparse LU with partial pivoting: P M Q = L U, Q the fill-reducing column order.
+///
+/// faer's simplicial LU chooses the row pivots P (and so the structure of L and U); the
+/// structure is then copied, sorted, into our own arrays, and later setups refactor M
+/// numerically in it with the same P (no graph search), as long as every pivot passes
+/// [`PIVOT_THRESHOLD`]; otherwise faer factors again with fresh pivots.
 struct SparseLu {
     /// The pattern of the blocks and of M (the same `Arc` as the block matrix's).
     pattern: Arc<SparsityPattern>,
@@ -240,12 +250,29 @@ struct SparseLu {
     diag: Vec<usize>,
     /// The values of M.
     values: Vec<f64>,
+    /// Q: column k of M Q is column `col_perm[k]` of M.
     col_perm: Vec<usize>,
     col_perm_inv: Vec<usize>,
+    /// P: row k of P M is row `row_perm[k]` of M.
     row_perm: Vec<usize>,
     row_perm_inv: Vec<usize>,
-    lu: SimplicialLu<usize, f64>,
+    /// faer's factorisation, for choosing pivots.
+    pivoting: SimplicialLu<usize, f64>,
     stack: GlobalPodBuffer,
+    /// Strictly lower part of L (unit diagonal) by columns, in permuted indices.
+    l_ptr: Vec<usize>,
+    l_idx: Vec<usize>,
+    l_val: Vec<f64>,
+    /// Strictly upper part of U by columns, rows ascending, in permuted indices.
+    u_ptr: Vec<usize>,
+    u_idx: Vec<usize>,
+    u_val: Vec<f64>,
+    /// Diagonal of U.
+    u_diag: Vec<f64>,
+    /// Dense scratch column, all zero between uses.
+    x: Vec<f64>,
+    /// Whether `row_perm` and the L, U structure come from a successful factorisation.
+    have_pivots: bool,
 }
 
 impl SparseLu {
@@ -290,8 +317,17 @@ impl SparseLu {
             col_perm_inv,
             row_perm: vec![0; n],
             row_perm_inv: vec![0; n],
-            lu: SimplicialLu::new(),
+            pivoting: SimplicialLu::new(),
             stack,
+            l_ptr: Vec::with_capacity(n + 1),
+            l_idx: Vec::new(),
+            l_val: Vec::new(),
+            u_ptr: Vec::with_capacity(n + 1),
+            u_idx: Vec::new(),
+            u_val: Vec::new(),
+            u_diag: vec![0.0; n],
+            x: vec![0.0; n],
+            have_pivots: false,
         };
         if !lu.factor() {
             return Err(SolverError::Allocation("sparse LU factors"));
@@ -299,45 +335,141 @@ impl SparseLu {
         Ok(lu)
     }
 
-    /// Factor `values`; false if a pivot is zero or not finite.
+    /// Factor `values`: refactor with the current pivots if they still pass the
+    /// threshold, else choose new ones. False if M is singular or not finite.
     fn factor(&mut self) -> bool {
+        if self.have_pivots && self.refactor() {
+            return true;
+        }
+        self.have_pivots = self.factor_with_new_pivots() && self.refactor();
+        self.have_pivots
+    }
+
+    /// faer's LU with partial pivoting; on success its pivots and the structure of its
+    /// factors are kept (the values are recomputed by `refactor`).
+    fn factor_with_new_pivots(&mut self) -> bool {
         let n = self.pattern.n();
         let a = SparseColMatRef::<'_, usize, f64>::new(symbolic(&self.pattern), &self.values);
         let col_perm = PermRef::new_checked(&self.col_perm, &self.col_perm_inv, n);
         // faer panics on an exactly zero pivot (a numerically singular M): contain it and
-        // report a recoverable failure, as for a non-finite pivot.
+        // report a recoverable failure.
         let done = catch_unwind(AssertUnwindSafe(|| {
             factorize_simplicial_numeric_lu(
                 &mut self.row_perm,
                 &mut self.row_perm_inv,
-                &mut self.lu,
+                &mut self.pivoting,
                 a,
                 col_perm,
                 PodStack::new(&mut self.stack),
             )
         }));
-        matches!(done, Ok(Ok(())))
-            && self
-                .lu
-                .u_factor_unsorted()
-                .values()
+        if !matches!(done, Ok(Ok(()))) {
+            return false;
+        }
+        let (l, u) = (
+            self.pivoting.l_factor_unsorted(),
+            self.pivoting.u_factor_unsorted(),
+        );
+        self.l_ptr.clear();
+        self.l_idx.clear();
+        self.u_ptr.clear();
+        self.u_idx.clear();
+        self.l_ptr.push(0);
+        self.u_ptr.push(0);
+        for j in 0..n {
+            let below = l.row_indices_of_col_raw(j).iter().filter(|&&r| r != j);
+            self.l_idx.extend(below);
+            self.l_ptr.push(self.l_idx.len());
+            let start = self.u_idx.len();
+            let above = u.row_indices_of_col_raw(j).iter().filter(|&&r| r != j);
+            self.u_idx.extend(above);
+            self.u_idx[start..].sort_unstable();
+            self.u_ptr.push(self.u_idx.len());
+        }
+        self.l_val.resize(self.l_idx.len(), 0.0);
+        self.u_val.resize(self.u_idx.len(), 0.0);
+        true
+    }
+
+    /// Left-looking numeric LU of P M Q in the kept structure; false (factors invalid)
+    /// if a pivot is zero, not finite or below the threshold.
+    fn refactor(&mut self) -> bool {
+        let n = self.pattern.n();
+        let (cp, ri) = (self.pattern.col_ptr(), self.pattern.row_indices());
+        let x = &mut self.x;
+        for j in 0..n {
+            let pj = self.col_perm[j];
+            for k in cp[pj]..cp[pj + 1] {
+                x[self.row_perm_inv[ri[k]]] = self.values[k];
+            }
+            for p in self.u_ptr[j]..self.u_ptr[j + 1] {
+                let k = self.u_idx[p];
+                let ukj = x[k];
+                x[k] = 0.0;
+                self.u_val[p] = ukj;
+                if ukj != 0.0 {
+                    for q in self.l_ptr[k]..self.l_ptr[k + 1] {
+                        x[self.l_idx[q]] -= self.l_val[q] * ukj;
+                    }
+                }
+            }
+            let pivot = x[j];
+            x[j] = 0.0;
+            let below = &self.l_idx[self.l_ptr[j]..self.l_ptr[j + 1]];
+            let (mut largest, mut finite) = (0.0f64, true);
+            for &r in below {
+                let a = x[r].abs();
+                finite &= a.is_finite();
+                largest = largest.max(a);
+            }
+            if !(finite
+                && pivot.is_finite()
+                && pivot != 0.0
+                && pivot.abs() >= PIVOT_THRESHOLD * largest)
+            {
+                for &r in below {
+                    x[r] = 0.0;
+                }
+                return false;
+            }
+            self.u_diag[j] = pivot;
+            for (&r, l) in below
                 .iter()
-                .all(|u| u.is_finite())
+                .zip(&mut self.l_val[self.l_ptr[j]..self.l_ptr[j + 1]])
+            {
+                *l = x[r] / pivot;
+                x[r] = 0.0;
+            }
+        }
+        true
     }
 
     /// Solve M x = rhs in place (`work`: scratch of length n).
     fn solve(&self, rhs: &mut [f64], work: &mut [f64]) {
         let n = self.pattern.n();
-        let row_perm = PermRef::new_checked(&self.row_perm, &self.row_perm_inv, n);
-        let col_perm = PermRef::new_checked(&self.col_perm, &self.col_perm_inv, n);
-        self.lu.solve_in_place_with_conj(
-            row_perm,
-            col_perm,
-            Conj::No,
-            faer::mat::from_column_major_slice_mut::<f64, usize, usize>(rhs, n, 1),
-            Parallelism::None,
-            faer::mat::from_column_major_slice_mut::<f64, usize, usize>(work, n, 1),
-        );
+        for (y, &p) in work.iter_mut().zip(&self.row_perm) {
+            *y = rhs[p];
+        }
+        for k in 0..n {
+            let yk = work[k];
+            if yk != 0.0 {
+                for q in self.l_ptr[k]..self.l_ptr[k + 1] {
+                    work[self.l_idx[q]] -= self.l_val[q] * yk;
+                }
+            }
+        }
+        for k in (0..n).rev() {
+            work[k] /= self.u_diag[k];
+            let yk = work[k];
+            if yk != 0.0 {
+                for p in self.u_ptr[k]..self.u_ptr[k + 1] {
+                    work[self.u_idx[p]] -= self.u_val[p] * yk;
+                }
+            }
+        }
+        for (&y, &c) in work.iter().zip(&self.col_perm) {
+            rhs[c] = y;
+        }
     }
 }
 
@@ -541,9 +673,8 @@ unsafe extern "C" fn ls_space(
         let (r, i) = match &f.lu {
             Lu::Dense(_) => (n * n + 3 * n, 2 * n),
             Lu::Sparse(sp) => {
-                let (l, u) = (sp.lu.l_factor_unsorted(), sp.lu.u_factor_unsorted());
-                let factors = l.compute_nnz() + u.compute_nnz();
-                (sp.values.len() + factors + 2 * n, factors + 6 * n + 2)
+                let factors = sp.l_idx.len() + sp.u_idx.len();
+                (sp.values.len() + factors + 3 * n, factors + 6 * n + 2)
             }
         };
         *lrw = r as c_long;
