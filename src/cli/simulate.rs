@@ -24,7 +24,7 @@ pub enum InitArg {
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum LinearSolverArg {
     /// n x n LU using the second-order structure (default), stored dense for small
-    /// models and sparse for large ones (from 50 coordinates, at most 25 % non-zero);
+    /// models and sparse for large ones (from 40 coordinates, at most 35 % non-zero);
     /// the 2n x 2n dense LU where the structure does not apply (auxiliary states,
     /// --fd-jacobian).
     Structured,

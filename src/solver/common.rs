@@ -55,10 +55,10 @@ pub enum StructuredStorage {
 
 impl StructuredStorage {
     /// Smallest n for which [`StructuredStorage::Auto`] picks sparse storage.
-    pub const SPARSE_MIN_N: usize = 50;
+    pub const SPARSE_MIN_N: usize = 40;
     /// Largest fraction of non-zero entries in the pattern for which
     /// [`StructuredStorage::Auto`] picks sparse storage.
-    pub const SPARSE_MAX_DENSITY: f64 = 0.25;
+    pub const SPARSE_MAX_DENSITY: f64 = 0.35;
 
     /// The automatic choice for an n x n pattern: sparse from
     /// [`StructuredStorage::SPARSE_MIN_N`] coordinates on, unless more than

@@ -811,6 +811,33 @@ impl Drop for StructuredLinearSolver {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::alloc::{GlobalAlloc, Layout, System};
+    use std::cell::Cell;
+
+    /// The system allocator, counting the allocations of the current thread (for the
+    /// no-allocation test; other tests run on other threads).
+    struct Counting;
+
+    thread_local! {
+        static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+    }
+
+    // SAFETY: forwards to the system allocator; the counter is a const-initialised
+    // thread-local, whose access does not allocate.
+    unsafe impl GlobalAlloc for Counting {
+        unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+            ALLOCATIONS.with(|c| c.set(c.get() + 1));
+            // SAFETY: the caller's layout, passed on.
+            unsafe { System.alloc(layout) }
+        }
+        unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+            // SAFETY: `ptr` was allocated by `alloc` with this layout.
+            unsafe { System.dealloc(ptr, layout) }
+        }
+    }
+
+    #[global_allocator]
+    static ALLOCATOR: Counting = Counting;
 
     /// Solves (I - gamma J) x = b through the SUNDIALS ops, with the blocks stored dense
     /// or over `pattern`, and checks the residual against the explicit 2n x 2n matrix.
@@ -890,6 +917,13 @@ mod tests {
     /// diagonal (the solver adds it).
     #[test]
     fn sparse_reduced_solve_matches_the_full_newton_matrix() {
+        let (n, aq, av) = sparse_case();
+        check_reduced_solve(n, &aq, &av, None);
+        check_reduced_solve(n, &aq, &av, Some(&pattern_of(n, &aq, &av)));
+    }
+
+    /// The 12 x 12 blocks of the sparse test (column-major).
+    fn sparse_case() -> (usize, Vec<f64>, Vec<f64>) {
         let n = 12;
         let gamma: f64 = 0.37;
         let mut aq = vec![0.0; n * n];
@@ -902,8 +936,53 @@ mod tests {
         }
         // Row 4: 1 - gamma^2 aq[4,4] = 0 on the diagonal.
         aq[4 * n + 4] = 1.0 / (gamma * gamma);
-        check_reduced_solve(n, &aq, &av, None);
-        check_reduced_solve(n, &aq, &av, Some(&pattern_of(n, &aq, &av)));
+        (n, aq, av)
+    }
+
+    /// After the first setup, setups (matrix copy, scale-add, factorisation) and solves
+    /// allocate nothing, dense or sparse, over a range of gamma in which the sparse
+    /// pivots stay valid (a re-pivot may grow faer's storage, see the module docs).
+    #[test]
+    fn setups_and_solves_allocate_nothing() {
+        let (n, aq, av) = sparse_case();
+        let ctx = Context::new().unwrap();
+        let b = super::super::sys::NVec::from_slice(&ctx, &vec![1.0; 2 * n]).unwrap();
+        let x = super::super::sys::NVec::from_slice(&ctx, &vec![0.0; 2 * n]).unwrap();
+        let pattern = pattern_of(n, &aq, &av);
+        for p in [None, Some(&pattern)] {
+            let ls = StructuredLinearSolver::new(&ctx, n, p).unwrap();
+            // SAFETY: our matrix and solver, used as CVODE would.
+            unsafe {
+                let m = ls.matrix();
+                {
+                    let (mut q, mut v) = block_mut(m).blocks_mut();
+                    for j in 0..n {
+                        for i in 0..n {
+                            if aq[j * n + i] != 0.0 || av[j * n + i] != 0.0 {
+                                q.set(i, j, aq[j * n + i]);
+                                v.set(i, j, av[j * n + i]);
+                            }
+                        }
+                    }
+                }
+                let saved = mat_clone(m);
+                assert_eq!(mat_copy(m, saved), 0);
+                let mut setup_solve = |gamma: f64| {
+                    assert_eq!(mat_copy(saved, m), 0);
+                    assert_eq!(mat_scaleaddi(-gamma, m), 0);
+                    assert_eq!(ls_setup(ls.solver(), m), 0);
+                    assert_eq!(ls_solve(ls.solver(), m, x.raw(), b.raw(), 0.0), 0);
+                };
+                setup_solve(0.1);
+                let before = ALLOCATIONS.with(Cell::get);
+                for k in 1..50 {
+                    setup_solve(0.1 * (1.0 + 0.01 * k as f64));
+                }
+                let allocated = ALLOCATIONS.with(Cell::get) - before;
+                assert_eq!(allocated, 0, "sparse: {}", p.is_some());
+                mat_destroy(saved);
+            }
+        }
     }
 
     #[test]
