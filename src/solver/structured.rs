@@ -967,7 +967,7 @@ mod tests {
                 }
                 let saved = mat_clone(m);
                 assert_eq!(mat_copy(m, saved), 0);
-                let mut setup_solve = |gamma: f64| {
+                let setup_solve = |gamma: f64| {
                     assert_eq!(mat_copy(saved, m), 0);
                     assert_eq!(mat_scaleaddi(-gamma, m), 0);
                     assert_eq!(ls_setup(ls.solver(), m), 0);
