@@ -9,25 +9,28 @@
 //!   scale-adds the identity to it, which changes (alpha, beta) and never touches the
 //!   implicit blocks;
 //! - a direct `SUNLinearSolver` ([`Factor`]) whose setup forms
-//!   M = beta^2 I + alpha beta A_v - alpha^2 A_q and factors it with faer, and whose solve
-//!   (two triangular substitutions on faer's factors) recovers
+//!   M = beta^2 I + alpha beta A_v - alpha^2 A_q and factors it, and whose solve (two
+//!   triangular substitutions on the factors) recovers
 //!   x_v = M^-1 (beta b_v - alpha A_q b_q), x_q = (b_q - alpha x_v) / beta.
 //!
 //! Two storages ([`StructuredStorage`]):
 //!
-//! - dense: A_q, A_v column-major n x n, M factored by dense LU with partial pivoting
-//!   in place;
+//! - dense: A_q, A_v column-major n x n, M factored in place by faer's dense LU with
+//!   partial pivoting;
 //! - sparse: A_q, A_v as values over one compressed-sparse-column pattern (the union of
 //!   their patterns plus the diagonal, fixed at construction), so M is formed in that
-//!   pattern by one pass over the values. The fill-reducing ordering (AMD on the
-//!   pattern of M + M^T) is computed once; each setup is a numeric sparse LU with
-//!   partial pivoting (faer's simplicial left-looking LU) in the same storage, and each
-//!   solve two sparse triangular solves.
+//!   pattern by one pass over the values. The fill-reducing column order (faer's AMD on
+//!   the pattern of M + M^T) is computed once. faer's sparse LU with partial pivoting
+//!   (simplicial, left-looking) chooses the row pivots and the structure of L and U;
+//!   each setup then refactors M numerically in that structure with the same pivots
+//!   ([`SparseLu`]) and falls back to faer's pivoting LU when a pivot fails the
+//!   threshold test; each solve is two sparse substitutions.
 //!
-//! Setup and solve allocate nothing after construction: the LU workspace is a
-//! preallocated `PodStack`; faer's sparse L and U arrays keep their capacity from one
-//! factorisation to the next (sized by a factorisation at construction, with diagonal
-//! pivots) and grow only if a pivot sequence produces more fill than any before.
+//! Setup and solve allocate nothing after construction: the dense LU workspace is a
+//! preallocated `PodStack`, the sparse refactorisation works in the kept structure, and
+//! a sparse re-pivot reuses faer's L and U storage from the last factorisation (sized
+//! at construction by a factorisation with diagonal pivots), which grows only if the
+//! new pivots produce more fill than any before.
 //!
 //! CVODE keeps its own heuristics: the Jacobian is re-evaluated only when it decides
 //! (and is otherwise copied from its saved copy), and a factorisation is reused until
@@ -92,7 +95,7 @@ impl BlockMatrix {
     }
 }
 
-/// The block matrix behind a `SUNMatrix` created by [`new_block_matrix`].
+/// The block matrix behind a `SUNMatrix` created by [`new_block_matrix_raw`].
 ///
 /// # Safety
 /// `m` must be such a matrix, with no other live reference to its content.
