@@ -226,11 +226,16 @@ impl<'a> BlockMut<'a> {
         }
     }
 
-    /// Entry (i, j) (0 outside the pattern).
+    /// Entry (i, j) (0 outside the pattern). Panics outside the block.
     pub fn get(&self, i: usize, j: usize) -> f64 {
+        assert!(
+            i < self.n && j < self.n,
+            "entry ({i}, {j}) outside a {0}x{0} block",
+            self.n
+        );
         match self.pattern {
-            Some(p) if i < self.n => p.position(i, j).map_or(0.0, |k| self.data[k]),
-            _ => self.data[self.idx(i, j)],
+            None => self.data[j * self.n + i],
+            Some(p) => p.position(i, j).map_or(0.0, |k| self.data[k]),
         }
     }
 
@@ -612,6 +617,33 @@ mod tests {
         m.col_mut(0)[1] = 7.0;
         assert_eq!(m.get(1, 2), 6.0);
         assert_eq!(store, vec![0.0, 7.0, 0.0, 0.0, 0.0, 6.0]);
+    }
+
+    #[test]
+    fn sparse_blocks_write_in_pattern_order_and_report_non_finite_entries() {
+        let p = SparsityPattern::from_entries(3, [(0, 0), (2, 0), (1, 1), (0, 2)]).unwrap();
+        let mut store = vec![0.0; p.nnz()];
+        let mut b = BlockMut::new(&mut store, 3, Some(&p));
+        b.set(2, 0, 4.0);
+        b.add(2, 0, 1.0);
+        b.set(0, 2, f64::NAN);
+        assert_eq!(b.get(2, 0), 5.0);
+        assert_eq!(b.get(1, 0), 0.0);
+        assert!(matches!(
+            b.check_finite(0.5),
+            Err(SolverError::NonFinite {
+                index: 0,
+                column: Some(2),
+                ..
+            })
+        ));
+        let outside = std::panic::catch_unwind(move || {
+            let mut store = vec![0.0; p.nnz()];
+            BlockMut::new(&mut store, 3, Some(&p)).set(1, 0, 1.0)
+        });
+        assert!(outside.is_err());
+        assert_eq!(&store[..3], &[0.0, 5.0, 0.0]);
+        assert!(store[3].is_nan());
     }
 
     #[test]
