@@ -1,6 +1,6 @@
 //! The structured (n x n) Newton solver, with dense and with sparse storage, gives the
 //! same indicators as the dense one, within the integration tolerance: thesis model,
-//! Case 1 and Case 8 (clearances, roots).
+//! Case 1 and Case 8 (clearances, roots), and a generated 16-planet model.
 
 use gearc::compile::CompiledModel;
 use gearc::lang::LoadOptions;
@@ -63,4 +63,54 @@ fn structured_and_dense_indicators_agree() {
             assert!(ds < 0.01, "case {case}, {ls:?}: steps {dsteps} vs {ssteps}");
         }
     }
+}
+
+/// A generated single-stage planetary with 16 planets (57 coordinates, where the default
+/// picks sparse storage): the sparse, dense structured and dense solvers agree.
+#[test]
+fn sparse_structured_agrees_on_a_generated_16_planet_model() {
+    let stage = "part s1 = PlanetaryStage(sun_teeth = 19, planet_teeth = 31, ring_teeth = 81, \
+         planets = 16, module = 3.175 mm, sun_speed = 20 rad/s, sun_mass = 0.7 kg, \
+         planet_mass = 1.822 kg, ring_mass = 5.982 kg, carrier_mass = 3 kg, \
+         carrier_disc_radius = 100 mm, sun_mesh_stiffness = k.k, ring_mesh_stiffness = k.k)\n";
+    let text = format!(
+        "import \"planetary.gear\"\nimport \"gears.gear\"\npart k = SquareWaveStiffness()\n\
+         {stage}load input(body = s1.sun, torque = 100 N*m)\n\
+         load output(body = s1.carrier, torque = -100 N*m * s1.ratio)\noutput x = s1.x_signal\n"
+    );
+    let dir = std::env::temp_dir().join(format!("gearc-sparse-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("planets16.gear");
+    std::fs::write(&path, text).unwrap();
+    let p = gearc::pipeline::prepare(&path, &LoadOptions::default()).unwrap();
+    let t_end = 0.02;
+    let bps = p.system.breakpoints(t_end);
+    let model = CompiledModel::new(p.system);
+    assert_eq!(model.n, 57);
+    let run = |ls| {
+        let opts = SimOptions {
+            t_end,
+            linear_solver: ls,
+            ..SimOptions::default()
+        };
+        let r = simulate(&model, &bps, &opts, |_| {});
+        assert!(r.error.is_none(), "{ls:?}: {:?}", r.error);
+        let i = Indicators::compute(&r.columns[0]);
+        ([i.rms, i.kurtosis], r.stats.solver.steps)
+    };
+    let (d, dsteps) = run(LinearSolver::Dense);
+    for ls in [
+        LinearSolver::Structured,
+        LinearSolver::StructuredDense,
+        LinearSolver::StructuredSparse,
+    ] {
+        let (s, steps) = run(ls);
+        for (name, a, b) in [("RMS", d[0], s[0]), ("kurtosis", d[1], s[1])] {
+            let rel = ((a - b) / a).abs();
+            assert!(rel < 1e-4, "{ls:?}: {name} dense {a} vs {b} ({rel:e})");
+        }
+        let ds = (dsteps - steps).abs() as f64 / dsteps as f64;
+        assert!(ds < 0.01, "{ls:?}: steps {dsteps} vs {steps}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }
