@@ -39,7 +39,7 @@ pub struct SolverOptions {
 
 /// Storage and factorisation of the structured solver's n x n Newton matrix
 /// beta^2 I + alpha beta A_v - alpha^2 A_q.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum StructuredStorage {
     /// Sparse when the system gives a pattern
     /// ([`crate::solver::OdeSystem::second_order_pattern`]) and
@@ -70,7 +70,7 @@ impl StructuredStorage {
 }
 
 /// The Newton linear solver a [`crate::solver::Cvode`] integrator uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum NewtonSolver {
     /// Dense LU of the full matrix I - gamma J.
     Dense,

@@ -147,7 +147,12 @@ unsafe extern "C" fn mat_copy(src: ffi::SUNMatrix, dst: ffi::SUNMatrix) -> ffi::
     }
     // SAFETY: two distinct block matrices.
     let (s, d) = unsafe { (block_mut(src), block_mut(dst)) };
-    if s.n != d.n || s.a_q.len() != d.a_q.len() {
+    let same_pattern = match (&s.pattern, &d.pattern) {
+        (None, None) => true,
+        (Some(a), Some(b)) => Arc::ptr_eq(a, b) || a == b,
+        _ => false,
+    };
+    if s.n != d.n || !same_pattern {
         return ffi::SUN_ERR_ARG_DIMSMISMATCH;
     }
     d.a_q.copy_from_slice(&s.a_q);
