@@ -354,8 +354,9 @@ fn print_summary(s: &Summary, dir: &Path) {
     }
     let st = &s.stats;
     println!(
-        "{} steps, {} RHS and {} Jacobian evaluations, {} contact events, {} stop times; integration {:.2} s (compile {:.3} s)",
+        "{} steps ({}), {} RHS and {} Jacobian evaluations, {} contact events, {} stop times; integration {:.2} s (compile {:.3} s)",
         st.solver.steps,
+        st.method,
         st.solver.rhs_evals,
         st.solver.jac_evals,
         st.contact_events,

@@ -211,6 +211,12 @@ impl CompiledModel {
         self.switch_names.len()
     }
 
+    /// (force row i, state column j) of every structural non-zero of dQ/dy, in the order
+    /// [`CompiledModel::force_jacobian`] reports them.
+    pub fn force_jacobian_pattern(&self) -> &[(usize, usize)] {
+        &self.jac_pattern
+    }
+
     /// Number of non-zero entries of the Jacobian (including the identity block).
     pub fn jacobian_nonzeros(&self) -> usize {
         self.jac_pattern.len() + self.n

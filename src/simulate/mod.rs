@@ -18,7 +18,7 @@ pub mod equilibrium;
 
 use crate::compile::{CompiledModel, Evaluator};
 use crate::solver::{
-    BlockMut, CallbackError, Cvode, DenseMut, OdeSystem, SolverError, SolverOptions,
+    BlockMut, CallbackError, Cvode, DenseMut, NewtonSolver, OdeSystem, SolverError, SolverOptions,
     SparsityPattern, Stats, StepKind, StructuredStorage, Tolerance,
 };
 use crate::symbolic::MODE_DIRECT;
@@ -142,6 +142,8 @@ pub struct RunStats {
     pub chatter_releases: usize,
     /// Wall time of the integration, s.
     pub wall_time: f64,
+    /// The integrator and Newton linear solver that ran (`CVODE, structured sparse`, ...).
+    pub method: &'static str,
 }
 
 /// The sampled outputs of one run, and how it went.
@@ -191,22 +193,15 @@ struct System<'a> {
     pattern: Option<SparsityPattern>,
 }
 
-/// The union pattern of A_q and A_v: every (force i, state j < 2n) the compiled
-/// Jacobian reports (it reports all of its structural entries, whatever their value),
-/// with q- and v-columns folded onto one n x n pattern.
-fn second_order_pattern(
-    model: &CompiledModel,
-    y: &[f64],
-    modes: &[u8],
-) -> Result<SparsityPattern, SolverError> {
+/// The union pattern of A_q and A_v: every structural (force i, state j < 2n) entry of
+/// the compiled Jacobian, with q- and v-columns folded onto one n x n pattern.
+fn second_order_pattern(model: &CompiledModel) -> Result<SparsityPattern, SolverError> {
     let n = model.n;
-    let mut entries = Vec::with_capacity(model.jacobian_nonzeros());
-    let mut ev = model.evaluator();
-    model.force_jacobian(&mut ev, 0.0, y, modes, false, |i, j, _| {
-        if j < 2 * n {
-            entries.push((i, j % n));
-        }
-    });
+    let entries = model
+        .force_jacobian_pattern()
+        .iter()
+        .filter(|&&(_, j)| j < 2 * n)
+        .map(|&(i, j)| (i, j % n));
     SparsityPattern::from_entries(n, entries)
 }
 
@@ -367,7 +362,7 @@ pub fn simulate(
         }
     } else {
         let pattern = if structured.is_some() && opts.analytic_jacobian && model.aux == 0 {
-            match second_order_pattern(model, &y0, &modes) {
+            match second_order_pattern(model) {
                 Ok(p) => Some(p),
                 Err(e) => {
                     result.error = Some(SimError::Solver { t: 0.0, source: e });
@@ -413,9 +408,18 @@ trait Integrator {
     fn stats(&self) -> Stats;
     fn modes(&self) -> &[u8];
     fn modes_mut(&mut self) -> &mut Vec<u8>;
+    /// The integrator and its Newton linear solver, for the run's statistics.
+    fn method(&self) -> &'static str;
 }
 
 impl Integrator for Cvode<System<'_>> {
+    fn method(&self) -> &'static str {
+        match self.newton_solver() {
+            NewtonSolver::Dense => "CVODE, dense",
+            NewtonSolver::StructuredDense => "CVODE, structured dense",
+            NewtonSolver::StructuredSparse => "CVODE, structured sparse",
+        }
+    }
     fn step_to(&mut self, t: f64) -> Result<crate::solver::Step, SolverError> {
         Cvode::step_to(self, t)
     }
@@ -577,6 +581,9 @@ impl<'a> DaeIntegrator<'a> {
 }
 
 impl Integrator for DaeIntegrator<'_> {
+    fn method(&self) -> &'static str {
+        "IDA, dense"
+    }
     fn step_to(&mut self, t: f64) -> Result<crate::solver::Step, SolverError> {
         self.ida.step_to(t)
     }
@@ -627,6 +634,7 @@ fn integrate<I: Integrator>(
             c.push(*v);
         }
     };
+    result.stats.method = solver.method();
     let m0 = solver.modes().to_vec();
     record(result, 0.0, y0, &m0);
 
