@@ -60,10 +60,16 @@ pub(super) fn decimate(points: &[(f64, f64)], buckets: usize) -> Vec<(f64, f64)>
 }
 
 /// A compact tick label: five significant digits at most, scientific notation outside
-/// `[1e-3, 1e5)` (displacements in metres are around 1e-6).
-pub(super) fn tick_label(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return format!("{v}");
+/// `[1e-3, 1e5)` (displacements in metres are around 1e-6). `axis_width` is the span of
+/// the axis: a tick within 1e-9 of it from zero is zero up to the rounding of the tick
+/// positions, and is labelled `0` (not `4.2e-22`).
+pub(super) fn tick_label(v: f64, axis_width: f64) -> String {
+    if v == 0.0 || !v.is_finite() || v.abs() <= 1e-9 * axis_width.abs() {
+        return if v.is_finite() {
+            "0".into()
+        } else {
+            format!("{v}")
+        };
     }
     let rounded: f64 = format!("{v:.4e}").parse().unwrap_or(v);
     if (1e-3..1e5).contains(&rounded.abs()) {
@@ -122,10 +128,15 @@ mod tests {
 
     #[test]
     fn tick_labels_are_compact() {
-        assert_eq!(tick_label(0.30000000000000004), "0.3");
-        assert_eq!(tick_label(2.0000000000000003e-7), "2e-7");
-        assert_eq!(tick_label(12.5), "12.5");
-        assert_eq!(tick_label(0.0), "0");
-        assert_eq!(tick_label(250000.0), "2.5e5");
+        assert_eq!(tick_label(0.30000000000000004, 1.0), "0.3");
+        assert_eq!(tick_label(2.0000000000000003e-7, 1e-6), "2e-7");
+        assert_eq!(tick_label(12.5, 100.0), "12.5");
+        assert_eq!(tick_label(0.0, 1.0), "0");
+        assert_eq!(tick_label(250000.0, 1e6), "2.5e5");
+        // A tick that should be zero, off by the rounding of the tick positions.
+        assert_eq!(tick_label(4.2e-22, 2e-5), "0");
+        assert_eq!(tick_label(-4.2e-22, 2e-5), "0");
+        // A small value on a small axis is not zero.
+        assert_eq!(tick_label(4.2e-22, 1e-20), "4.2e-22");
     }
 }

@@ -465,6 +465,8 @@ fn configure_axes<DB: DrawingBackend>(
     x_label: &str,
     y_label: &str,
 ) -> DrawResult<DB> {
+    let (xr, yr) = (chart.x_range(), chart.y_range());
+    let (x_width, y_width) = (xr.end - xr.start, yr.end - yr.start);
     chart
         .configure_mesh()
         .disable_mesh()
@@ -472,8 +474,8 @@ fn configure_axes<DB: DrawingBackend>(
         .y_desc(y_label)
         .label_style(("sans-serif", 13))
         .axis_desc_style(("sans-serif", 16))
-        .x_label_formatter(&|v| tick_label(*v))
-        .y_label_formatter(&|v| tick_label(*v))
+        .x_label_formatter(&|v| tick_label(*v, x_width))
+        .y_label_formatter(&|v| tick_label(*v, y_width))
         .draw()
 }
 
