@@ -6,6 +6,8 @@
 //! Jacobian, compiled tape) -> `solver` (safe CVODE/IDA) -> `simulate` (the run
 //! driver) -> `signal`, `plot`, `output` (analysis and files) -> `sweep`, `regress`.
 
+#[cfg(test)]
+mod alloc_count;
 pub mod analysis;
 pub mod assemble;
 pub mod cli;

@@ -337,3 +337,43 @@ impl CompiledModel {
         self.outs.eval(t, y, modes, &self.tables, &mut ev.outs, out);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::alloc_count::allocations;
+    use std::path::Path;
+
+    /// Every evaluation of the thesis model (RHS, Jacobian, roots, outputs), native or
+    /// interpreted, allocates nothing once its evaluator exists.
+    #[test]
+    fn evaluations_allocate_nothing() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/uofa_stage2.gear");
+        let load = crate::lang::LoadOptions {
+            case: Some("8".into()),
+            ..Default::default()
+        };
+        for backend in [Backend::Native, Backend::Interpreter] {
+            let p = crate::pipeline::prepare(&path, &load).expect("the thesis model loads");
+            let m = CompiledModel::with_backend(p.system, backend);
+            assert_eq!(m.backend(), backend);
+            let mut ev = m.evaluator();
+            let y = vec![1e-6; m.state_len()];
+            let modes = vec![1; m.num_switches()];
+            let mut ydot = vec![0.0; m.state_len()];
+            let mut g = vec![0.0; m.num_switches()];
+            let mut out = vec![0.0; m.outputs.len()];
+            let mut sum = 0.0;
+            let before = allocations();
+            for k in 0..100 {
+                let t = 1e-4 * k as f64;
+                m.rhs(&mut ev, t, &y, &modes, k % 2 == 0, &mut ydot);
+                m.jacobian(&mut ev, t, &y, &modes, false, |_, _, v| sum += v);
+                m.roots(&mut ev, t, &y, &mut g);
+                m.outputs(&mut ev, t, &y, &modes, &mut out);
+            }
+            assert_eq!(allocations() - before, 0, "{backend:?}");
+            assert!(sum.is_finite() && ydot.iter().all(|v| v.is_finite()));
+        }
+    }
+}

@@ -819,33 +819,7 @@ impl Drop for StructuredLinearSolver {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::alloc::{GlobalAlloc, Layout, System};
-    use std::cell::Cell;
-
-    /// The system allocator, counting the allocations of the current thread (for the
-    /// no-allocation test; other tests run on other threads).
-    struct Counting;
-
-    thread_local! {
-        static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-    }
-
-    // SAFETY: forwards to the system allocator; the counter is a const-initialised
-    // thread-local, whose access does not allocate.
-    unsafe impl GlobalAlloc for Counting {
-        unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-            ALLOCATIONS.with(|c| c.set(c.get() + 1));
-            // SAFETY: the caller's layout, passed on.
-            unsafe { System.alloc(layout) }
-        }
-        unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-            // SAFETY: `ptr` was allocated by `alloc` with this layout.
-            unsafe { System.dealloc(ptr, layout) }
-        }
-    }
-
-    #[global_allocator]
-    static ALLOCATOR: Counting = Counting;
+    use crate::alloc_count::allocations;
 
     /// Solves (I - gamma J) x = b through the SUNDIALS ops, with the blocks stored dense
     /// or over `pattern`, and checks the residual against the explicit 2n x 2n matrix.
@@ -982,11 +956,11 @@ mod tests {
                     assert_eq!(ls_solve(ls.solver(), m, x.raw(), b.raw(), 0.0), 0);
                 };
                 setup_solve(0.1);
-                let before = ALLOCATIONS.with(Cell::get);
+                let before = allocations();
                 for k in 1..50 {
                     setup_solve(0.1 * (1.0 + 0.01 * k as f64));
                 }
-                let allocated = ALLOCATIONS.with(Cell::get) - before;
+                let allocated = allocations() - before;
                 assert_eq!(allocated, 0, "sparse: {}", p.is_some());
                 mat_destroy(saved);
             }
