@@ -227,8 +227,8 @@ impl CompiledModel {
         (self.rhs.tape.len(), self.jac.tape.len())
     }
 
-    /// The backend the tapes actually run on (native code generation can fall back to
-    /// the interpreter on an unsupported machine).
+    /// The backend the right-hand side actually runs on (native code generation falls
+    /// back to the interpreter on a machine Cranelift does not support).
     pub fn backend(&self) -> Backend {
         if self.rhs.native.is_some() {
             Backend::Native
