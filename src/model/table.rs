@@ -131,6 +131,15 @@ impl Table {
         lerp(x0, y0, x1, y1, p)
     }
 
+    /// As [`Table::eval_hinted`] with the hint kept in an `f64` slot (as the compiled
+    /// evaluators keep it, next to their registers).
+    pub fn eval_in_slot(&self, pos: f64, slot: &mut f64) -> (f64, f64) {
+        let mut h = *slot as usize;
+        let v = self.eval_hinted(pos, &mut h);
+        *slot = h as f64;
+        v
+    }
+
     /// Positions within one period where the table jumps (consecutive knots at the same
     /// x with different values, or a jump across the period boundary).
     pub fn jumps(&self) -> Vec<f64> {

@@ -92,19 +92,13 @@ extern "C" fn table_value(tables: *const Table, index: u64, pos: f64, hint: *mut
     // SAFETY: `NativeTape::eval` checked that `index` is within the table slice and that
     // `hint` points into the hint slice.
     let (table, slot) = unsafe { (&*tables.add(index as usize), &mut *hint) };
-    let mut h = *slot as usize;
-    let v = table.eval_hinted(pos, &mut h).0;
-    *slot = h as f64;
-    v
+    table.eval_in_slot(pos, slot).0
 }
 
 extern "C" fn table_slope(tables: *const Table, index: u64, pos: f64, hint: *mut f64) -> f64 {
     // SAFETY: as in `table_value`.
     let (table, slot) = unsafe { (&*tables.add(index as usize), &mut *hint) };
-    let mut h = *slot as usize;
-    let v = table.eval_hinted(pos, &mut h).1;
-    *slot = h as f64;
-    v
+    table.eval_in_slot(pos, slot).1
 }
 
 extern "C" fn powi(a: f64, n: i32) -> f64 {

@@ -407,11 +407,10 @@ impl Tape {
                     a,
                     hint,
                 } => {
-                    let mut h = regs[hint as usize] as usize;
+                    let pos = regs[a as usize];
                     regs[dst as usize] = tables[table as usize]
-                        .eval_hinted(regs[a as usize], &mut h)
+                        .eval_in_slot(pos, &mut regs[hint as usize])
                         .0;
-                    regs[hint as usize] = h as f64;
                 }
                 Instr::TableSlope {
                     dst,
@@ -419,11 +418,10 @@ impl Tape {
                     a,
                     hint,
                 } => {
-                    let mut h = regs[hint as usize] as usize;
+                    let pos = regs[a as usize];
                     regs[dst as usize] = tables[table as usize]
-                        .eval_hinted(regs[a as usize], &mut h)
+                        .eval_in_slot(pos, &mut regs[hint as usize])
                         .1;
-                    regs[hint as usize] = h as f64;
                 }
                 Instr::Switch {
                     dst,
