@@ -5,8 +5,16 @@
 //! (residual equations from component semantics) -> `symbolic` (expression graph,
 //! Jacobian, compiled tape) -> `solver` (safe CVODE/IDA) -> `simulate` (the run
 //! driver) -> `signal`, `plot`, `output` (analysis and files) -> `sweep`, `regress`.
+//!
+//! `unsafe` is denied everywhere but in the two modules that need it: `solver` (the
+//! SUNDIALS FFI) and `symbolic::jit` (calling the machine code it generates); and the
+//! counting allocator of the test build. `tests/architecture.rs` holds that list.
+
+#![deny(unsafe_code)]
+#![warn(clippy::too_many_lines)]
 
 #[cfg(test)]
+#[allow(unsafe_code)]
 mod alloc_count;
 pub mod analysis;
 pub mod assemble;
@@ -22,6 +30,7 @@ pub mod plot;
 pub mod regress;
 pub mod signal;
 pub mod simulate;
+#[allow(unsafe_code)]
 pub mod solver;
 pub mod sweep;
 pub mod symbolic;

@@ -1,5 +1,8 @@
 //! The `gearc` command line (see `gearc --help`).
 
+#![forbid(unsafe_code)]
+#![warn(clippy::too_many_lines)]
+
 use clap::Parser;
 use std::process::ExitCode;
 

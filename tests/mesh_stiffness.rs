@@ -3,8 +3,8 @@
 //! length, quadrature convergence, and a brute-force re-evaluation of one tooth pair.
 
 use gearc::mesh_stiffness::{
-    contact_ratio_closed_form, pair_stiffness, pair_stiffness_with, planet_phases,
-    single_pair_stiffness, Crack, GearSpec, PairSpec, Resolution, StiffnessCache, StiffnessError,
+    contact_ratio_closed_form, pair_stiffness, pair_stiffness_with, single_pair_stiffness, Crack,
+    GearSpec, PairSpec, Resolution, StiffnessCache, StiffnessError,
 };
 use gearc::model::MeshKind;
 use std::f64::consts::PI;
@@ -243,9 +243,7 @@ fn crack_drop_intervals_match_the_thesis_within_0_02_s() {
     assert!(start < 1e-3 && (end - cracked.contact_ratio).abs() < 1e-3);
     // Planet n's sun mesh lags planet 1's by (n - 1) Zs / 4 cycles (physics.md: the sun
     // turns at 0.63 Hz relative to the carrier, f_m = 11.970 Hz); the fractional part of
-    // the lag is the Parker-Lin phase.
-    let angles: Vec<f64> = (0..4).map(|n| n as f64 * PI / 2.0).collect();
-    let (sun_phases, _) = planet_phases(th.teeth[0], th.teeth[2], &angles);
+    // the lag is the Parker-Lin phase (tests/regress_mesh_phasing.rs checks the model's).
     println!("planet  start s (thesis)   end s (thesis)");
     for row in value(&r, "derived.crack_drop_intervals")
         .as_array()
@@ -254,7 +252,6 @@ fn crack_drop_intervals_match_the_thesis_within_0_02_s() {
         let row = nums(row);
         let (planet, t0, t1) = (row[0] as usize, row[1], row[2]);
         let lag = (planet - 1) as f64 * zs / 4.0;
-        assert!((lag.fract() - sun_phases[planet - 1]).abs() < 1e-12);
         // The occurrence nearest the thesis window: lag + k Zs cycles.
         let k = ((t0 * fm - lag) / zs).round();
         let s0 = (start + lag + k * zs) / fm;
@@ -264,19 +261,6 @@ fn crack_drop_intervals_match_the_thesis_within_0_02_s() {
             (s0 - t0).abs() < 0.02 && (s1 - t1).abs() < 0.02,
             "planet {planet}"
         );
-    }
-}
-
-#[test]
-fn planet_phases_follow_parker_and_lin() {
-    let th = thesis();
-    let angles: Vec<f64> = (0..4).map(|n| n as f64 * PI / 2.0).collect();
-    let (sun, ring) = planet_phases(th.teeth[0], th.teeth[2], &angles);
-    for (got, want) in sun.iter().zip([0.0, 0.75, 0.5, 0.25]) {
-        assert!((got - want).abs() < 1e-12, "{sun:?}");
-    }
-    for (got, want) in ring.iter().zip([0.0, 0.75, 0.5, 0.25]) {
-        assert!((got - want).abs() < 1e-12, "{ring:?}");
     }
 }
 

@@ -29,7 +29,12 @@ fn quick_regression_static_checks_pass_and_runs_are_finite() {
         .checks
         .iter()
         .filter(|c| c.status == Status::Fail)
-        .map(|c| format!("{} {}: {:?} vs {:?}", c.id, c.quantity, c.gearc, c.thesis))
+        .map(|c| {
+            format!(
+                "{} {}: {:?} vs {:?}",
+                c.id, c.quantity, c.gearc, c.published
+            )
+        })
         .collect();
     assert!(failed.is_empty(), "{failed:#?}");
     for id in [

@@ -63,7 +63,7 @@ fn thesis_cases_1_and_2_are_within_the_tiers() {
                 c.quantity,
                 c.case,
                 c.sets,
-                c.thesis,
+                c.published,
                 c.gearc
             );
         }

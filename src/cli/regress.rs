@@ -29,6 +29,8 @@ pub struct RegressArgs {
     /// Use --jobs as given even past the machine's cores.
     #[arg(long)]
     force_jobs: bool,
+    #[command(flatten)]
+    solver: super::simulate::SolverArgs,
 }
 
 /// Runs `gearc regress`.
@@ -44,9 +46,17 @@ pub fn run(a: &RegressArgs) -> Outcome {
     if let Some(w) = warning {
         eprintln!("warning: {w}");
     }
+    let settings = match a.solver.run_settings() {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Outcome::UserError;
+        }
+    };
     let opts = RegressOptions {
         quick: a.quick,
         jobs,
+        settings,
         ..Default::default()
     };
     let result = crate::regress::run(&a.model, &reference, &opts, |line| eprintln!("{line}"));
@@ -54,6 +64,10 @@ pub fn run(a: &RegressArgs) -> Outcome {
         Ok(r) => r,
         Err(RegressError::Model(e)) => {
             eprint!("{e}");
+            return Outcome::UserError;
+        }
+        Err(RegressError::Settings(e)) => {
+            eprintln!("error: {e}");
             return Outcome::UserError;
         }
         Err(e) => {
@@ -74,6 +88,7 @@ pub fn run(a: &RegressArgs) -> Outcome {
         if a.quick {
             command.push_str(" --quick");
         }
+        command.push_str(&a.solver.flags());
         if let Err(e) = reg.write_markdown(path, &command) {
             eprintln!("error: {e}");
             return Outcome::Failure;

@@ -49,11 +49,11 @@ pub enum BackendArg {
     Interpreter,
 }
 
-/// The run settings on the command line, shared by `simulate` and `sweep`: each one
-/// given wins over the model's `simulation(...)` block, which wins over gearc's defaults
-/// (see [`crate::pipeline::settings`]).
+/// The solver settings on the command line, shared by `simulate`, `sweep` and
+/// `regress`: each one given wins over the model's `simulation(...)` block, which wins
+/// over gearc's defaults (see [`crate::pipeline::settings`]).
 #[derive(Args, Debug, Clone)]
-pub struct SettingsArgs {
+pub struct SolverArgs {
     /// End time (e.g. `3s`, `500ms`); default: the model's `simulation(t_end)`, else 3 s.
     #[arg(long)]
     t_end: Option<String>,
@@ -71,6 +71,45 @@ pub struct SettingsArgs {
     /// default 200000.
     #[arg(long)]
     max_steps: Option<i64>,
+}
+
+impl SolverArgs {
+    /// The settings stated, parsed (units on times and rates).
+    pub fn run_settings(&self) -> Result<RunSettings, String> {
+        Ok(RunSettings {
+            t_end: self.t_end.as_deref().map(quantity::time).transpose()?,
+            rate: self.rate.as_deref().map(quantity::frequency).transpose()?,
+            rtol: self.rtol,
+            atol: self.atol,
+            max_steps: self.max_steps,
+        })
+    }
+
+    /// The settings given, as command-line flags (` --rtol 1e-6`), for the command a
+    /// report says reproduces it.
+    pub fn flags(&self) -> String {
+        let mut out = String::new();
+        for (name, v) in [
+            ("t-end", self.t_end.clone()),
+            ("rate", self.rate.clone()),
+            ("rtol", self.rtol.map(|x| x.to_string())),
+            ("atol", self.atol.map(|x| x.to_string())),
+            ("max-steps", self.max_steps.map(|x| x.to_string())),
+        ] {
+            if let Some(v) = v {
+                out += &format!(" --{name} {v}");
+            }
+        }
+        out
+    }
+}
+
+/// The run settings on the command line of `simulate` and `sweep`: the solver's, and
+/// the limits on what a run may cost and produce.
+#[derive(Args, Debug, Clone)]
+pub struct SettingsArgs {
+    #[command(flatten)]
+    solver: SolverArgs,
     /// Largest estimated memory, and output size, a run may need (e.g. `16GiB`): a run
     /// past it is refused before it starts, with its estimate.
     #[arg(long, default_value = "4GiB")]
@@ -82,15 +121,9 @@ pub struct SettingsArgs {
 }
 
 impl SettingsArgs {
-    /// The settings stated, parsed (units on times and rates).
+    /// The solver settings stated, parsed (units on times and rates).
     pub fn run_settings(&self) -> Result<RunSettings, String> {
-        Ok(RunSettings {
-            t_end: self.t_end.as_deref().map(quantity::time).transpose()?,
-            rate: self.rate.as_deref().map(quantity::frequency).transpose()?,
-            rtol: self.rtol,
-            atol: self.atol,
-            max_steps: self.max_steps,
-        })
+        self.solver.run_settings()
     }
 
     /// The size limit, bytes.

@@ -52,10 +52,10 @@ pub struct Failed {
     pub sources: Sources,
 }
 
-/// Loads a model file with its imports, with the process-wide stiffness cache
-/// ([`StiffnessCache::shared`]).
+/// Loads a model file with its imports, computing its stiffness tables afresh (a caller
+/// that loads many variants, such as a sweep, passes its own cache to [`load_with`]).
 pub fn load(path: &Path, opts: &LoadOptions) -> Result<Loaded, Failed> {
-    load_with(path, opts, StiffnessCache::shared())
+    load_with(path, opts, &StiffnessCache::new())
 }
 
 /// Loads a model file with its imports; `potential_energy(...)` tables are looked up in
@@ -72,9 +72,9 @@ pub fn load_with(
 }
 
 /// Loads a model from text; `name` is its file name (imports and CSV files resolve
-/// relative to its directory). Uses the process-wide stiffness cache.
+/// relative to its directory). Computes its stiffness tables afresh.
 pub fn load_str(name: &str, text: &str, opts: &LoadOptions) -> Result<Loaded, Failed> {
-    load_str_with(name, text, opts, StiffnessCache::shared())
+    load_str_with(name, text, opts, &StiffnessCache::new())
 }
 
 /// [`load_str`] with the caller's stiffness cache (see [`load_with`]).

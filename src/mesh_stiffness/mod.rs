@@ -196,7 +196,8 @@ impl Pair {
         let (za, zb) = (spec.a.teeth as f64, spec.b.teeth as f64);
         if internal && za <= zb {
             return Err(StiffnessError::Geometry(
-                "internal pair: the ring must have more teeth than the planet".into(),
+                "internal pair: the internal gear must have more teeth than the gear inside it"
+                    .into(),
             ));
         }
         let (ra, rb) = (za * m / 2.0, zb * m / 2.0);
@@ -415,32 +416,6 @@ pub fn contact_ratio_closed_form(
     len / (std::f64::consts::PI * module * c)
 }
 
-/// Mesh phases of planets at carrier angles `angles` (rad, in the direction of carrier
-/// rotation), after Parker & Lin (2004): sun-planet gamma_sn = frac(Z_s psi_n / 2 pi),
-/// ring-planet gamma_rn = frac(-Z_r psi_n / 2 pi), in tooth cycles. Planet n's sun mesh
-/// is at position p - gamma_sn when planet 1's is at p (it lags by gamma_sn cycles).
-pub fn planet_phases(z_sun: u32, z_ring: u32, angles: &[f64]) -> (Vec<f64>, Vec<f64>) {
-    let frac = |v: f64| {
-        let r = v.rem_euclid(1.0);
-        // Snap values within rounding of an integer to 0, so that 4.0000000001 -> 0.
-        if (r - r.round()).abs() < 1e-9 {
-            0.0
-        } else {
-            r
-        }
-    };
-    let tau = std::f64::consts::TAU;
-    let sun = angles
-        .iter()
-        .map(|&p| frac(z_sun as f64 * p / tau))
-        .collect();
-    let ring = angles
-        .iter()
-        .map(|&p| frac(-(z_ring as f64) * p / tau))
-        .collect();
-    (sun, ring)
-}
-
 /// A thread-safe in-memory cache of computed pairs, keyed by the exact bits of the
 /// [`PairSpec`], so that a crack sweep reuses the healthy ring-planet tables.
 #[derive(Debug, Default)]
@@ -452,13 +427,6 @@ impl StiffnessCache {
     /// An empty cache.
     pub fn new() -> Self {
         Self::default()
-    }
-
-    /// The process-wide cache used by the language's `potential_energy(...)`: every run of
-    /// a sweep in one process shares it, so only the tables that change are computed.
-    pub fn shared() -> &'static StiffnessCache {
-        static SHARED: std::sync::OnceLock<StiffnessCache> = std::sync::OnceLock::new();
-        SHARED.get_or_init(StiffnessCache::new)
     }
 
     /// The pair's stiffness, computed on first use (at the default resolution).

@@ -117,7 +117,7 @@ impl Tooth {
         if g.internal {
             if crack.is_some() {
                 return Err(StiffnessError::Crack(
-                    "a crack on an internal (ring) gear is not modelled".into(),
+                    "a crack on an internal gear is not modelled".into(),
                 ));
             }
             let alpha2 = std::f64::consts::PI / (2.0 * z) - inv(a0);

@@ -95,8 +95,18 @@ fn render_assemble_error(e: &crate::assemble::AssembleError, sources: &Sources) 
 }
 
 /// Loads and assembles a model file (a regular file: FIFOs and devices are refused
-/// before anything reads them).
+/// before anything reads them), computing its stiffness tables afresh.
 pub fn prepare(path: &Path, opts: &LoadOptions) -> Result<Prepared, PipelineError> {
+    prepare_with(path, opts, &crate::mesh_stiffness::StiffnessCache::new())
+}
+
+/// [`prepare`] with the caller's stiffness cache: the runs of a sweep or a regression
+/// share one, so that only the tables a parameter changes are computed again.
+pub fn prepare_with(
+    path: &Path,
+    opts: &LoadOptions,
+    cache: &crate::mesh_stiffness::StiffnessCache,
+) -> Result<Prepared, PipelineError> {
     if let Some(kind) = special_file_kind(path) {
         return Err(PipelineError::NotAFile {
             path: path.to_path_buf(),
@@ -104,7 +114,7 @@ pub fn prepare(path: &Path, opts: &LoadOptions) -> Result<Prepared, PipelineErro
         });
     }
     let t0 = Instant::now();
-    let loaded = lang::load(path, opts)
+    let loaded = lang::load_with(path, opts, cache)
         .map_err(|f| PipelineError::Load(lang::render(&f.diagnostics, &f.sources)))?;
     let load_time = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();

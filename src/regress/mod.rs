@@ -60,11 +60,11 @@ impl Status {
 /// A tolerance.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Tolerance {
-    /// |gearc - thesis| <= this (half a unit of the last printed digit).
+    /// |gearc - published| <= this (half a unit of the last printed digit).
     Printed(f64),
-    /// |gearc / thesis - 1| <= this.
+    /// |gearc / published - 1| <= this.
     Relative(f64),
-    /// |gearc - thesis| <= this, in the quantity's unit.
+    /// |gearc - published| <= this, in the quantity's unit.
     Absolute(f64),
     /// The strings must be equal.
     Exact,
@@ -73,11 +73,11 @@ pub enum Tolerance {
 }
 
 impl Tolerance {
-    /// Whether `gearc` is within this tolerance of `thesis`.
-    pub fn holds(&self, thesis: f64, gearc: f64) -> bool {
+    /// Whether `gearc` is within this tolerance of `published`.
+    pub fn holds(&self, published: f64, gearc: f64) -> bool {
         match *self {
-            Tolerance::Printed(h) | Tolerance::Absolute(h) => (gearc - thesis).abs() <= h,
-            Tolerance::Relative(r) => (gearc / thesis - 1.0).abs() <= r,
+            Tolerance::Printed(h) | Tolerance::Absolute(h) => (gearc - published).abs() <= h,
+            Tolerance::Relative(r) => (gearc / published - 1.0).abs() <= r,
             Tolerance::Exact | Tolerance::None => false,
         }
     }
@@ -104,7 +104,7 @@ pub enum Val {
     Text(String),
 }
 
-/// One comparison of a thesis number with gearc's.
+/// One comparison of a published number with gearc's.
 #[derive(Clone, Debug)]
 pub struct Check {
     /// The reference entry it belongs to (`result.rms_x`, `cases`).
@@ -117,8 +117,8 @@ pub struct Check {
     pub sets: Vec<(String, f64)>,
     /// The unit of both values (the reference's).
     pub unit: String,
-    /// The thesis's value.
-    pub thesis: Val,
+    /// The published value (the reference's number).
+    pub published: Val,
     /// gearc's value.
     pub gearc: Val,
     /// The tolerance applied.
@@ -128,9 +128,9 @@ pub struct Check {
 }
 
 impl Check {
-    /// Relative difference gearc / thesis - 1 (NaN for text or a zero thesis value).
+    /// Relative difference gearc / published - 1 (NaN for text or a zero published value).
     pub fn relative_difference(&self) -> f64 {
-        match (&self.thesis, &self.gearc) {
+        match (&self.published, &self.gearc) {
             (Val::Num(t), Val::Num(g)) if *t != 0.0 => g / t - 1.0,
             _ => f64::NAN,
         }
@@ -209,11 +209,11 @@ pub(crate) fn judge(
     let unit = column_unit(&v.unit, col);
     let factor = unit_factor(&unit).ok_or_else(|| {
         bad(format!(
-            "unit `{unit}`: gearc converts mm, deg, rpm and SI units (m, s, Hz, kg, Pa, N/m,              N*s/m, N*m, rad, rad/s, kg*m^2, none)"
+            "unit `{unit}`: gearc converts mm, deg, rpm and SI units (m, s, Hz, kg, Pa, N/m, N*s/m, N*m, rad, rad/s, kg*m^2, none)"
         ))
     })?;
     let printed = row.numbers.get(col).copied();
-    let thesis = match &b.reference {
+    let published = match &b.reference {
         Some(e) => row_expr(e, &nums).map_err(bad)?,
         None => printed.map_or(f64::NAN, |p| p.value),
     };
@@ -239,8 +239,8 @@ pub(crate) fn judge(
         Some("info") => Status::Info(b.reason.clone().unwrap_or_default()),
         Some(other) => return Err(bad(format!("role `{other}`: use calibration or info"))),
         None if !gearc.is_finite() => Status::Fail,
-        None if tolerance.holds(thesis, gearc) => Status::Pass,
-        None => known_status(reference, b, thesis, gearc),
+        None if tolerance.holds(published, gearc) => Status::Pass,
+        None => known_status(reference, b, published, gearc),
     };
     let (case, sets) = match key {
         Some(k) => (k.case.clone(), k.sets.clone()),
@@ -260,7 +260,7 @@ pub(crate) fn judge(
         case,
         sets,
         unit,
-        thesis: Val::Num(thesis),
+        published: Val::Num(published),
         gearc: Val::Num(gearc),
         tolerance,
         status,
@@ -268,16 +268,16 @@ pub(crate) fn judge(
 }
 
 /// `known` when the binding's documented cause covers the miss, else `fail`.
-fn known_status(reference: &Reference, b: &Bind, thesis: f64, gearc: f64) -> Status {
+fn known_status(reference: &Reference, b: &Bind, published: f64, gearc: f64) -> Status {
     let Some(k) = &b.known else {
         return Status::Fail;
     };
     let within = k
         .absolute
-        .map(|a| Tolerance::Absolute(a).holds(thesis, gearc))
+        .map(|a| Tolerance::Absolute(a).holds(published, gearc))
         .or(k
             .relative
-            .map(|r| Tolerance::Relative(r).holds(thesis, gearc)))
+            .map(|r| Tolerance::Relative(r).holds(published, gearc)))
         .unwrap_or(false);
     let reason = k
         .inconsistency
@@ -313,8 +313,12 @@ pub struct RegressOptions {
     pub quick_t_end: f64,
     /// Runs in parallel (0: one per core).
     pub jobs: usize,
-    /// Solver settings; `t_end` and `rate` are replaced by the model's `simulation` block
-    /// (full runs) or [`RegressOptions::quick_t_end`] (quick runs).
+    /// The settings the command line states: they win over the model's `simulation`
+    /// block, which wins over `sim` (the one resolution of every command,
+    /// [`crate::pipeline::settings`]); quick runs take the reference's `[quick]` t_end,
+    /// else [`RegressOptions::quick_t_end`], unless the command line gives one.
+    pub settings: crate::pipeline::RunSettings,
+    /// The base solver settings (gearc's defaults).
     pub sim: SimOptions,
 }
 
@@ -324,6 +328,7 @@ impl Default for RegressOptions {
             quick: false,
             quick_t_end: 0.15,
             jobs: 0,
+            settings: Default::default(),
             sim: SimOptions::default(),
         }
     }
@@ -364,6 +369,9 @@ pub enum RegressError {
     /// Writing the report or its plots.
     #[error("{0}")]
     Report(String),
+    /// A run setting outside the range gearc accepts.
+    #[error("{0}")]
+    Settings(String),
 }
 
 impl Regression {
@@ -437,7 +445,8 @@ pub fn run(
 ) -> Result<Regression, RegressError> {
     let statics = statics::check(model, reference)?;
     let plan = runs::plan(reference, opts);
-    let sim = runs::sim_options(&statics.simulation, reference, opts);
+    let sim = runs::sim_options(&statics.simulation, reference, opts)
+        .map_err(|e| RegressError::Settings(e.to_string()))?;
     let runs = runs::execute(model, &plan, &sim, opts.jobs, &progress)?;
     let mut checks = statics.checks;
     if !opts.quick {

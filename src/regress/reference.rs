@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The whole reference file.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct Reference {
     /// Case name -> the labels (of `[bind.cases]`) whose bearings have a clearance.
     pub cases: BTreeMap<String, Vec<String>>,
@@ -308,6 +308,9 @@ pub struct Quick {
 pub struct ReportSettings {
     /// The report's title.
     pub title: Option<String>,
+    /// What the published values are called in the report's tables ("reference" unless
+    /// the file says, e.g. "thesis" or "paper").
+    pub source_label: String,
     /// The signal plotted (time series, spectra).
     pub signal: Option<String>,
     /// The mesh whose frequency is the report's f_m.
@@ -459,6 +462,7 @@ struct RawReport {
     trends: Vec<String>,
     line_convention: Option<String>,
     open_parameters: Option<String>,
+    source_label: Option<String>,
     #[serde(default)]
     section: Vec<RawSection>,
 }
@@ -552,6 +556,7 @@ impl Reference {
             },
             report: ReportSettings {
                 title: r.title,
+                source_label: r.source_label.unwrap_or_else(|| "reference".into()),
                 signal: r.signal,
                 mesh: r.mesh,
                 markers: r.markers,

@@ -56,7 +56,7 @@ fn val(v: &Val) -> String {
 fn rel(c: &Check) -> String {
     let r = c.relative_difference();
     if r.is_nan() {
-        match (&c.thesis, &c.gearc) {
+        match (&c.published, &c.gearc) {
             (Val::Num(t), Val::Num(g)) if g.is_finite() => format!("Δ {}", num(g - t)),
             _ => "—".into(),
         }
@@ -78,7 +78,7 @@ fn cells(c: &Check) -> [String; 8] {
         c.quantity.clone(),
         c.case.clone().unwrap_or_default(),
         sets(&c.sets),
-        val(&c.thesis),
+        val(&c.published),
         val(&c.gearc),
         rel(c),
         c.tolerance.describe(),
@@ -89,7 +89,7 @@ fn cells(c: &Check) -> [String; 8] {
 /// How far a numeric miss is, for ranking: |ln(gearc / thesis)|, or the absolute
 /// difference over the tolerance for absolute tolerances.
 fn miss_size(c: &Check) -> f64 {
-    match (&c.thesis, &c.gearc, c.tolerance) {
+    match (&c.published, &c.gearc, c.tolerance) {
         (Val::Num(t), Val::Num(g), Tolerance::Absolute(a) | Tolerance::Printed(a)) => {
             (g - t).abs() / a.max(1e-300)
         }
@@ -152,17 +152,21 @@ fn aligned(header: &[&str], rows: &[Vec<String>]) -> String {
     out
 }
 
-const HEADER: [&str; 9] = [
-    "id",
-    "quantity",
-    "case",
-    "parameters",
-    "thesis",
-    "gearc",
-    "rel diff",
-    "tolerance",
-    "status",
-];
+/// The check table's columns; the published value's column is named by the reference
+/// file (`[report] source_label`, e.g. "thesis").
+fn header(r: &Regression) -> [&str; 9] {
+    [
+        "id",
+        "quantity",
+        "case",
+        "parameters",
+        r.reference.report.source_label.as_str(),
+        "gearc",
+        "rel diff",
+        "tolerance",
+        "status",
+    ]
+}
 
 /// The plain-text report.
 pub(crate) fn text(r: &Regression) -> String {
@@ -176,7 +180,7 @@ pub(crate) fn text(r: &Regression) -> String {
             row
         })
         .collect();
-    out.push_str(&aligned(&HEADER, &rows));
+    out.push_str(&aligned(&header(r), &rows));
     out.push_str("\nConclusions\n");
     for c in &r.conclusions {
         let _ = writeln!(out, "[{}] {}: {}", c.status.label(), c.id, c.text);
@@ -441,7 +445,7 @@ fn md_headline(md: &mut String, r: &Regression) {
             row
         })
         .collect();
-    md.push_str(&md_table(&HEADER, &table));
+    md.push_str(&md_table(&header(r), &table));
     let mut ids: Vec<&str> = Vec::new();
     for c in rows.iter().filter(|c| c.status != Status::Pass) {
         if !ids.contains(&c.id.as_str()) {
@@ -478,7 +482,7 @@ fn md_misses(md: &mut String, r: &Regression) {
             row
         })
         .collect();
-    md.push_str(&md_table(&HEADER, &rows));
+    md.push_str(&md_table(&header(r), &rows));
     md.push('\n');
 }
 
@@ -496,7 +500,7 @@ fn md_checks(md: &mut String, r: &Regression) {
         let group: Vec<&Check> = r.checks.iter().filter(|c| c.id == id).collect();
         let _ = writeln!(md, "### `{id}`\n");
         let rows: Vec<Vec<String>> = group.iter().map(|c| cells(c).to_vec()).collect();
-        md.push_str(&md_table(&HEADER[1..], &rows));
+        md.push_str(&md_table(&header(r)[1..], &rows));
         let mut reasons: Vec<String> = Vec::new();
         for c in &group {
             if let Status::Known(why) | Status::Info(why) = &c.status {

@@ -252,29 +252,18 @@ pub(crate) fn plan(reference: &Reference, opts: &RegressOptions) -> Plan {
     }
 }
 
-/// The solver settings of the runs: the model's simulation block over `opts.sim`, or
-/// the quick span.
+/// The solver settings of the runs: the command line over the model's simulation block
+/// over `opts.sim` (quick runs: the quick span unless the command line gives one).
 pub(crate) fn sim_options(
     model: &SimulationDefaults,
     reference: &Reference,
     opts: &RegressOptions,
-) -> SimOptions {
-    let mut sim = opts.sim.clone();
-    if let Some(r) = model.rate {
-        sim.rate = r;
+) -> Result<SimOptions, crate::pipeline::SettingsError> {
+    let mut settings = opts.settings.clone();
+    if opts.quick && settings.t_end.is_none() {
+        settings.t_end = Some(reference.quick.t_end.unwrap_or(opts.quick_t_end));
     }
-    if let Some(r) = model.rtol {
-        sim.rtol = r;
-    }
-    if let Some(a) = model.atol {
-        sim.atol = a;
-    }
-    sim.t_end = if opts.quick {
-        reference.quick.t_end.unwrap_or(opts.quick_t_end)
-    } else {
-        model.t_end.unwrap_or(sim.t_end)
-    };
-    sim
+    settings.resolve(model, &opts.sim)
 }
 
 /// A run's settings: `sim` with the key's overrides.
@@ -311,11 +300,13 @@ pub(crate) fn execute(
         .num_threads(jobs)
         .build()
         .map_err(|e| RegressError::Report(format!("cannot start the run pool: {e}")))?;
+    // One stiffness cache for every run: a crack level computes its table once.
+    let cache = crate::mesh_stiffness::StiffnessCache::new();
     pool.install(|| {
         plan.keys
             .par_iter()
             .map(|key| {
-                let m = one(model, key, plan, &key_sim(sim, key)?)?;
+                let m = one(model, key, plan, &key_sim(sim, key)?, &cache)?;
                 progress(&format!(
                     "case {} {}: {:.1} s{}",
                     key.case.as_deref().unwrap_or("(default)"),
@@ -461,6 +452,7 @@ fn one(
     key: &RunKey,
     plan: &Plan,
     sim: &SimOptions,
+    cache: &crate::mesh_stiffness::StiffnessCache,
 ) -> Result<RunMetrics, RegressError> {
     let load = LoadOptions {
         sets: key
@@ -471,7 +463,8 @@ fn one(
             .collect(),
         case: key.case.clone(),
     };
-    let run = crate::pipeline::run(model, &load, sim, |_| {})
+    let run = crate::pipeline::prepare_with(model, &load, cache)
+        .and_then(|p| crate::pipeline::execute(p, sim, crate::pipeline::DEFAULT_SIZE_LIMIT, |_| {}))
         .map_err(|e| RegressError::Model(e.to_string()))?;
     let bad = |e: String| RegressError::Model(format!("error: {e}\n"));
     let values = plan
@@ -587,4 +580,35 @@ fn slots(diff: &[f64], windows: &[DropWindow], rate: f64, t_end: f64) -> Vec<f64
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pipeline::RunSettings;
+
+    #[test]
+    fn command_line_wins_over_the_model_and_the_quick_span() {
+        let reference = Reference::default();
+        let model = SimulationDefaults {
+            t_end: Some(0.5),
+            rtol: Some(1e-5),
+            ..Default::default()
+        };
+        let mut opts = RegressOptions::default();
+        let s = sim_options(&model, &reference, &opts).unwrap();
+        assert_eq!((s.t_end, s.rtol), (0.5, 1e-5));
+        opts.quick = true;
+        let s = sim_options(&model, &reference, &opts).unwrap();
+        assert_eq!(s.t_end, opts.quick_t_end);
+        opts.settings = RunSettings {
+            t_end: Some(0.2),
+            rtol: Some(1e-7),
+            ..Default::default()
+        };
+        let s = sim_options(&model, &reference, &opts).unwrap();
+        assert_eq!((s.t_end, s.rtol), (0.2, 1e-7));
+        opts.settings.rtol = Some(0.5);
+        assert!(sim_options(&model, &reference, &opts).is_err());
+    }
 }

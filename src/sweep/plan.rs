@@ -59,6 +59,8 @@ pub struct Plan {
     /// The outputs whose trends are plotted: the model's primary outputs in the table,
     /// else the table's first output.
     pub trend_outputs: Vec<String>,
+    /// The stiffness tables computed so far, shared by the plan's loads and every run.
+    pub stiffness: std::sync::Arc<crate::mesh_stiffness::StiffnessCache>,
 }
 
 /// Whether a failed load is the sweep's own fault (a case or a parameter name the model
@@ -85,12 +87,13 @@ fn load_case(
     path: &Path,
     case: &Option<String>,
     sets: &[(String, String)],
+    cache: &crate::mesh_stiffness::StiffnessCache,
 ) -> Result<InstanceModel, SweepError> {
     let with_sets = LoadOptions {
         sets: sets.to_vec(),
         case: case.clone(),
     };
-    match crate::lang::load(path, &with_sets) {
+    match crate::lang::load_with(path, &with_sets, cache) {
         Ok(l) => Ok(l.model),
         Err(f) if is_argument_error(&f) => Err(load_error(&f)),
         Err(_) => {
@@ -98,7 +101,7 @@ fn load_case(
                 sets: Vec::new(),
                 case: case.clone(),
             };
-            crate::lang::load(path, &bare)
+            crate::lang::load_with(path, &bare, cache)
                 .map(|l| l.model)
                 .map_err(|f| load_error(&f))
         }
@@ -113,6 +116,7 @@ pub fn plan(req: &SweepRequest) -> Result<Plan, SweepError> {
             kind,
         }));
     }
+    let stiffness = std::sync::Arc::new(crate::mesh_stiffness::StiffnessCache::new());
     // Every case loads with the grid's first point (each axis's first value).
     let first: Vec<(String, String)> = req
         .axes
@@ -122,7 +126,7 @@ pub fn plan(req: &SweepRequest) -> Result<Plan, SweepError> {
         .collect();
     let mut base: Option<InstanceModel> = None;
     for case in req.cases {
-        let m = load_case(req.model, case, &first)?;
+        let m = load_case(req.model, case, &first, &stiffness)?;
         base.get_or_insert(m);
     }
     let Some(base_model) = base else {
@@ -214,5 +218,6 @@ pub fn plan(req: &SweepRequest) -> Result<Plan, SweepError> {
         sim,
         outputs,
         trend_outputs,
+        stiffness,
     })
 }

@@ -176,7 +176,7 @@ fn run_one(plan: &Plan, spec: &RunSpec, opts: &SweepOptions, dir: &Path) -> (Row
     };
     let started = std::time::Instant::now();
     let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        crate::pipeline::prepare(&plan.model, &lo)
+        crate::pipeline::prepare_with(&plan.model, &lo, &plan.stiffness)
             .and_then(|p| crate::pipeline::execute(p, &plan.sim, opts.size_limit, |_| {}))
     }));
     let mut notes: Vec<String> = Vec::new();

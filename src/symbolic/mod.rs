@@ -7,6 +7,7 @@
 
 pub mod diff;
 pub mod graph;
+#[allow(unsafe_code)]
 pub mod jit;
 pub mod print;
 pub mod tape;

@@ -388,7 +388,7 @@ impl<'s> Elab<'s> {
         let [CallArg::Range(var, from, to), CallArg::Pos(body)] = args else {
             return self.fail(
                 Diagnostic::error(codes::WRONG_KIND, "`sum` takes a range and an expression")
-                    .at(&e.span, "write `sum(i in 1:4, x(planet[i]))`"),
+                    .at(&e.span, "write `sum(i in 1:4, x(gear[i]))`"),
             );
         };
         let a = self.int(from, scope, "the first value of the range")?;
@@ -407,7 +407,7 @@ impl<'s> Elab<'s> {
                     format!("`sum` over the empty range {a}:{b} has no terms"),
                 )
                 .at(&to.span, format!("{b} is below the first value {a}"))
-                .hint("is a count (such as a number of planets) zero or negative?"),
+                .hint("is a count (such as an array's size) zero or negative?"),
             );
         }
         let mut acc: Option<(Expr, Dim)> = None;

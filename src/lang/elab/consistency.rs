@@ -206,7 +206,7 @@ fn mesh_distance(m: &InstanceModel, mesh: &Mesh) -> Option<Diagnostic> {
     )
 }
 
-/// Gears between one pair of coaxial mates: ((sun, ring), [(gear, angle, internal mesh)]).
+/// Gears between one pair of coaxial mates: ((inner, outer), [(gear, angle, internal mesh)]).
 type MateGroup = ((usize, usize), Vec<(usize, f64, usize)>);
 
 /// A gear meshing externally with `a` and internally with `c` (coaxial with `a`): each
@@ -221,25 +221,25 @@ fn assembly(m: &InstanceModel) -> Vec<Diagnostic> {
             .enumerate()
             .filter(|(_, x)| x.kind == MeshKind::Internal)
         {
-            let (sun, ring, gear) = (ext.gear_a, int.gear_a, ext.gear_b);
-            if int.gear_b != gear || m.bodies[sun].position != m.bodies[ring].position {
+            let (inner, outer, gear) = (ext.gear_a, int.gear_a, ext.gear_b);
+            if int.gear_b != gear || m.bodies[inner].position != m.bodies[outer].position {
                 continue;
             }
             let p = m.bodies[gear].position;
-            let c = m.bodies[sun].position;
+            let c = m.bodies[inner].position;
             let psi = (p[1] - c[1]).atan2(p[0] - c[0]);
-            match groups.iter_mut().find(|g| g.0 == (sun, ring)) {
+            match groups.iter_mut().find(|g| g.0 == (inner, outer)) {
                 Some(g) => g.1.push((gear, psi, k)),
-                None => groups.push(((sun, ring), vec![(gear, psi, k)])),
+                None => groups.push(((inner, outer), vec![(gear, psi, k)])),
             }
         }
     }
     let mut out = Vec::new();
-    for ((sun, ring), gears) in groups {
+    for ((inner, outer), gears) in groups {
         let ext = m
             .meshes
             .iter()
-            .find(|x| x.gear_a == sun && x.gear_b == gears[0].0);
+            .find(|x| x.gear_a == inner && x.gear_b == gears[0].0);
         let int = &m.meshes[gears[0].2];
         let Some(ext) = ext else { continue };
         let sum = (ext.teeth[0] + int.teeth[0]) as f64;
@@ -269,8 +269,8 @@ fn assembly(m: &InstanceModel) -> Vec<Diagnostic> {
             if let Some(d) = more {
                 hint += &format!(
                     "; or give `{}` and `{}` {d} more teeth each (sum {})",
-                    m.bodies[sun].name,
-                    m.bodies[ring].name,
+                    m.bodies[inner].name,
+                    m.bodies[outer].name,
                     total + 2 * d
                 );
             }
@@ -281,8 +281,8 @@ fn assembly(m: &InstanceModel) -> Vec<Diagnostic> {
                         "`{}` and `{}` cannot both mesh with `{}` and `{}`: {} deg apart, (Z {} + Z {}) x {} / 360 = {} is not whole",
                         m.bodies[g0].name,
                         m.bodies[g].name,
-                        m.bodies[sun].name,
-                        m.bodies[ring].name,
+                        m.bodies[inner].name,
+                        m.bodies[outer].name,
                         fmt_num(((psi - psi0).rem_euclid(2.0 * PI)).to_degrees()),
                         ext.teeth[0],
                         int.teeth[0],

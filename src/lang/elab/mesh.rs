@@ -219,9 +219,9 @@ impl<'s> Elab<'s> {
         }
         if kind == MeshKind::Internal && t[0] <= t[1] + 2 {
             return self.fail(
-                Diagnostic::error(codes::TEETH, format!("the ring (`a`, {} teeth) must have more teeth than the gear inside it ({})", t[0], t[1]))
-                    .at(&v.span, "ring too small")
-                    .hint("for an internal mesh, `a` is the ring"),
+                Diagnostic::error(codes::TEETH, format!("the internal gear (`a`, {} teeth) must have more teeth than the gear inside it ({})", t[0], t[1]))
+                    .at(&v.span, "internal gear too small")
+                    .hint("for an internal mesh, `a` is the internal (ring) gear"),
             );
         }
         Ok(t)
