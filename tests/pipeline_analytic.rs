@@ -24,6 +24,7 @@ fn body(name: &str, frame: usize, mass: f64, inertia: f64, dofs: Dofs, position:
         dofs,
         position,
         speed: 0.0,
+        speed_from: gearc::model::SpeedFrom::Stated,
         base_radius: None,
         span: Span::default(),
     }

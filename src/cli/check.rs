@@ -11,6 +11,28 @@ pub struct CheckArgs {
     /// Print the elaborated model as JSON (for tools).
     #[arg(long)]
     json: bool,
+    /// Skip the statics (the equilibrium solve, mesh forces and floating modes).
+    #[arg(long)]
+    no_statics: bool,
+}
+
+/// Models with more coordinates than this get no statics section (its dense
+/// eigenproblem grows as n^3); `gearc modes` still analyses them.
+const STATICS_MAX_COORDINATES: usize = 600;
+
+/// The statics section and its warnings (mesh in tension, divergent modes), or a line
+/// saying why there is none.
+fn statics(
+    model: &crate::model::InstanceModel,
+    skip: bool,
+) -> (String, Vec<crate::lang::Diagnostic>) {
+    if skip {
+        return (String::new(), Vec::new());
+    }
+    match crate::linear::statics::of_model(model, STATICS_MAX_COORDINATES) {
+        Ok((lm, s)) => (s.describe(&lm), s.warnings(&lm)),
+        Err(why) => (format!("\nstatics: none ({why})\n"), Vec::new()),
+    }
 }
 
 /// Runs `gearc check`.
@@ -44,15 +66,19 @@ pub fn run(a: &CheckArgs) -> Outcome {
                     return Outcome::UserError;
                 }
             };
-            let text = if a.json {
-                format!("{}\n", crate::lang::describe_json(&l.model))
-            } else {
-                format!(
-                    "{}{}",
-                    crate::lang::describe(&l.model),
-                    mesh_phases(&l.model, &system)
-                )
-            };
+            if a.json {
+                let text = format!("{}\n", crate::lang::describe_json(&l.model));
+                return emit_then(&text, Outcome::Success);
+            }
+            let (statics, warnings) = statics(&l.model, a.no_statics);
+            if !warnings.is_empty() {
+                eprint!("{}", crate::lang::render(&warnings, &l.sources));
+            }
+            let text = format!(
+                "{}{}{statics}",
+                crate::lang::describe(&l.model),
+                mesh_phases(&l.model, &system)
+            );
             emit_then(&text, Outcome::Success)
         }
         Err(f) => {

@@ -2,9 +2,18 @@
 
 use super::elab::fmt_num;
 use crate::model::{
-    Anchor, Axes, BinOp, Coord, Dofs, Expr, InstanceModel, LoadKind, MeshKind, Signal,
+    Anchor, Axes, BinOp, Coord, Dofs, Expr, InstanceModel, LoadKind, MeshKind, Signal, SpeedFrom,
 };
 use std::fmt::Write;
+
+/// Where a body's speed comes from, for the listing.
+fn speed_from(s: &SpeedFrom) -> String {
+    match s {
+        SpeedFrom::Stated => "stated".into(),
+        SpeedFrom::Derived { via, from } => format!("derived from `{from}` through {via}"),
+        SpeedFrom::Frame => "its frame's".into(),
+    }
+}
 
 /// The model as text: frames, bodies with DOFs, bearings, joints, meshes, loads,
 /// outputs, parameters with units, simulation defaults.
@@ -28,7 +37,7 @@ pub fn describe(m: &InstanceModel) -> String {
             .unwrap_or_default();
         let _ = writeln!(
             s,
-            "  {}: dofs [{}] in {}, mass {} kg, inertia {} kg*m^2, at ({}, {}) m, speed {} rad/s{r}",
+            "  {}: dofs [{}] in {}, mass {} kg, inertia {} kg*m^2, at ({}, {}) m, speed {} rad/s ({} rpm, {}){r}",
             b.name,
             dofs(b.dofs),
             m.frames[b.frame].name,
@@ -37,6 +46,8 @@ pub fn describe(m: &InstanceModel) -> String {
             fmt_num(b.position[0]),
             fmt_num(b.position[1]),
             fmt_num(b.speed),
+            fmt_num(b.speed * 30.0 / std::f64::consts::PI),
+            speed_from(&b.speed_from),
         );
     }
     let _ = writeln!(s, "bearings:");

@@ -89,6 +89,11 @@ pub mod codes {
     pub const BASE_RADIUS: &str = "W0003";
     /// Warning: a mesh off its standard centre distance (the operating pressure angle).
     pub const OFF_STANDARD_DISTANCE: &str = "W0004";
+    /// A mesh whose static force pulls (a tooth contact in tension): loaded on the wrong
+    /// flank.
+    pub const MESH_TENSION: &str = "W0005";
+    /// A statically unstable (negative-stiffness) mode at the equilibrium.
+    pub const DIVERGENT_MODE: &str = "W0006";
 }
 
 /// How serious a diagnostic is.

@@ -59,6 +59,9 @@ pub fn force_jacobian_blocks(
 /// Linearises a compiled model about its static equilibrium; the error says why there
 /// is none or why the model cannot be linearised (a massless coordinate).
 pub fn linearise(model: &CompiledModel) -> Result<LinearSystem, String> {
+    if model.n == 0 {
+        return Err("the model has no coordinates: nothing to linearise".into());
+    }
     if let Some(i) = model.inertia.iter().position(|&m| m <= 0.0) {
         return Err(format!(
             "coordinate `{}` has no inertia (a massless body); linear analysis needs every coordinate to carry mass",

@@ -110,10 +110,29 @@ pub struct Body {
     pub position: [f64; 2],
     /// Nominal absolute angular speed in rad/s (defaults to its frame's speed).
     pub speed: f64,
+    /// Where `speed` comes from: stated, derived through the drive train, or its frame's.
+    pub speed_from: SpeedFrom,
     /// Base radius in m when the body is a gear (for reporting u = r_b theta), else None.
     pub base_radius: Option<f64>,
     /// Where it was declared.
     pub span: Span,
+}
+
+/// Where a body's nominal speed comes from (`gearc check` prints it).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SpeedFrom {
+    /// The model states it (`speed = ...`).
+    Stated,
+    /// Derived from a body of known speed through a mesh or a joint (the element's name).
+    Derived {
+        /// The mesh or joint the speed was derived through.
+        via: String,
+        /// The body whose speed it follows.
+        from: String,
+    },
+    /// Not stated and not fixed by any mesh or joint: its frame's speed.
+    Frame,
 }
 
 /// What the other side of a bearing is attached to.

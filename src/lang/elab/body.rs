@@ -5,7 +5,7 @@ use super::{fmt_num, Allow, Elab, Fail, Ref, Scope, Value, R};
 use crate::lang::diag::{codes, Diagnostic};
 use crate::lang::syntax::Arg;
 use crate::lang::units::Dim;
-use crate::model::{Body, Dofs, Span};
+use crate::model::{Body, Dofs, Span, SpeedFrom};
 use std::collections::HashMap;
 
 const BODY_ATTRS: &[&str] = &[
@@ -56,6 +56,11 @@ impl<'s> Elab<'s> {
             Some(v) => self.point(v)?,
         };
         let speed = self.body_speed(&a, full, span, frame)?;
+        let speed_from = if a.contains_key("speed") {
+            SpeedFrom::Stated
+        } else {
+            SpeedFrom::Frame
+        };
         let base_radius = self.cnum(&a, "base_radius", Dim::LENGTH)?;
         if let Some(r) = base_radius {
             if r <= 0.0 {
@@ -73,6 +78,7 @@ impl<'s> Elab<'s> {
             dofs,
             position,
             speed,
+            speed_from,
             base_radius,
             span: span.clone(),
         });

@@ -6,7 +6,7 @@
 
 use super::{fmt_num, Elab};
 use crate::lang::diag::{codes, Diagnostic};
-use crate::model::{InstanceModel, Mesh, MeshKind};
+use crate::model::{InstanceModel, Mesh, MeshKind, SpeedFrom};
 use std::f64::consts::PI;
 
 /// Relative tolerance of a speed or distance check.
@@ -35,6 +35,7 @@ fn speed_text(w: f64) -> String {
 impl Elab<'_> {
     /// Runs every consistency rule, pushing errors and warnings.
     pub(super) fn consistency(&mut self) {
+        derive_speeds(&mut self.out);
         let m = &self.out;
         let mut diags = Vec::new();
         for mesh in &m.meshes {
@@ -47,6 +48,85 @@ impl Elab<'_> {
         diags.extend(assembly(m));
         diags.extend(tip_overlaps(m));
         self.diags.extend(diags);
+    }
+}
+
+/// A speed relation between two bodies: w_b - W = ratio (w_a - W), with W the speed of
+/// the frame it holds in (a mesh's line of centres; 0 and ratio 1 for a joint).
+struct SpeedLink {
+    a: usize,
+    b: usize,
+    ratio: f64,
+    frame_speed: f64,
+    via: String,
+}
+
+/// The speed relations of the meshes (in frames of constant speed) and of the joints
+/// that tie rotations.
+fn speed_links(m: &InstanceModel) -> Vec<SpeedLink> {
+    let meshes = m.meshes.iter().filter_map(|mesh| {
+        let w = m.frames[mesh_frame(m, mesh)?].speed.as_const()?;
+        let sign = match mesh.kind {
+            MeshKind::External => -1.0,
+            MeshKind::Internal => 1.0,
+        };
+        Some(SpeedLink {
+            a: mesh.gear_a,
+            b: mesh.gear_b,
+            ratio: sign * mesh.teeth[0] as f64 / mesh.teeth[1] as f64,
+            frame_speed: w,
+            via: format!("mesh `{}`", mesh.name),
+        })
+    });
+    let joints = m.joints.iter().filter(|j| j.dofs.rot).map(|j| SpeedLink {
+        a: j.a,
+        b: j.b,
+        ratio: 1.0,
+        frame_speed: 0.0,
+        via: format!("joint `{}`", j.name),
+    });
+    meshes.chain(joints).collect()
+}
+
+/// Derives the speed of every body the model does not state from the meshes and joints
+/// that connect it to a body of known speed (stated, or one without a rotation of its
+/// own, which turns with its frame), pass after pass until nothing changes. A body no
+/// relation reaches keeps its frame's speed. Contradictions among the stated speeds are
+/// then reported by the speed checks.
+fn derive_speeds(m: &mut InstanceModel) {
+    let links = speed_links(m);
+    let mut known: Vec<bool> = m
+        .bodies
+        .iter()
+        .map(|b| b.speed_from != SpeedFrom::Frame || !b.dofs.rot)
+        .collect();
+    loop {
+        let mut changed = false;
+        for l in &links {
+            let (from, to, speed) = match (known[l.a], known[l.b]) {
+                (true, false) => {
+                    let w = l.frame_speed + l.ratio * (m.bodies[l.a].speed - l.frame_speed);
+                    (l.a, l.b, w)
+                }
+                (false, true) => {
+                    let w = l.frame_speed + (m.bodies[l.b].speed - l.frame_speed) / l.ratio;
+                    (l.b, l.a, w)
+                }
+                _ => continue,
+            };
+            let source = m.bodies[from].name.clone();
+            let body = &mut m.bodies[to];
+            body.speed = speed;
+            body.speed_from = SpeedFrom::Derived {
+                via: l.via.clone(),
+                from: source,
+            };
+            known[to] = true;
+            changed = true;
+        }
+        if !changed {
+            return;
+        }
     }
 }
 
@@ -92,7 +172,7 @@ fn mesh_speeds(m: &InstanceModel, mesh: &Mesh, frame: usize) -> Option<Diagnosti
         )
         .at(&mesh.span, "the teeth fix this speed ratio")
         .hint(format!(
-            "give `{}` speed = {} (or derive it from `{}`'s speed in the model)",
+            "give `{}` speed = {} rad/s, or leave its `speed` out and gearc derives it from `{}`'s",
             b.name,
             fmt_num(want_b + w),
             a.name
