@@ -1,8 +1,12 @@
 #!/usr/bin/env bash
-# The whole test suite: setup (idempotent), formatting, lints, and every test.
+# The whole test suite: setup (idempotent), formatting, lints, every test, and the
+# end-to-end cluster sweep on a real Slurm (scripts/slurm-e2e.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 cargo fmt --all -- --check
 cargo clippy --all-targets --quiet -- -D warnings
 cargo test --quiet
+# Cluster sweeps on a real Slurm, set up on this machine (installed from Debian's packages
+# when possible, else skipped with the reason; docs/cluster.md), bounded to 10 minutes.
+timeout --kill-after=30 600 bash scripts/slurm-e2e.sh

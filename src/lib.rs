@@ -19,6 +19,7 @@ mod alloc_count;
 pub mod analysis;
 pub mod assemble;
 pub mod cli;
+pub mod cluster;
 pub mod compile;
 pub mod lang;
 pub mod linear;

@@ -2,6 +2,7 @@
 //! in its own file and returns an [`Outcome`] that maps onto the documented exit codes.
 
 mod check;
+mod cluster;
 mod equations;
 pub use equations::format_equations;
 mod modes;
@@ -138,6 +139,8 @@ pub enum Command {
     Sweep(sweep::SweepArgs),
     /// Merge the results tables of a sharded sweep.
     Merge(sweep::MergeArgs),
+    /// Write the job scripts of a sweep for a cluster scheduler (Slurm).
+    Cluster(cluster::ClusterArgs),
     /// Compare a model with the thesis's numbers; exit 2 when any check fails.
     Regress(regress::RegressArgs),
 }
@@ -153,6 +156,7 @@ pub fn run(cli: Cli) -> Outcome {
         Command::Stiffness(a) => stiffness::run(&a),
         Command::Sweep(a) => sweep::run(&a),
         Command::Merge(a) => sweep::merge(&a),
+        Command::Cluster(a) => cluster::run(&a),
         Command::Regress(a) => regress::run(&a),
     }
 }

@@ -49,6 +49,9 @@ pub enum BackendArg {
     Interpreter,
 }
 
+/// `--size-limit`'s default, as typed.
+const SIZE_LIMIT_ARG: &str = "4GiB";
+
 /// The solver settings on the command line, shared by `simulate`, `sweep` and
 /// `regress`: each one given wins over the model's `simulation(...)` block, which wins
 /// over gearc's defaults (see [`crate::pipeline::settings`]).
@@ -85,10 +88,10 @@ impl SolverArgs {
         })
     }
 
-    /// The settings given, as command-line flags (` --rtol 1e-6`), for the command a
-    /// report says reproduces it.
-    pub fn flags(&self) -> String {
-        let mut out = String::new();
+    /// The settings given, as command-line arguments (`["--rtol", "1e-6"]`), for a
+    /// job script that runs the same sweep elsewhere.
+    pub fn to_args(&self) -> Vec<String> {
+        let mut out = Vec::new();
         for (name, v) in [
             ("t-end", self.t_end.clone()),
             ("rate", self.rate.clone()),
@@ -97,10 +100,20 @@ impl SolverArgs {
             ("max-steps", self.max_steps.map(|x| x.to_string())),
         ] {
             if let Some(v) = v {
-                out += &format!(" --{name} {v}");
+                out.push(format!("--{name}"));
+                out.push(v);
             }
         }
         out
+    }
+
+    /// The settings given, as command-line flags (` --rtol 1e-6`), for the command a
+    /// report says reproduces it.
+    pub fn flags(&self) -> String {
+        self.to_args()
+            .chunks(2)
+            .map(|pair| format!(" {}", pair.join(" ")))
+            .collect()
     }
 }
 
@@ -112,7 +125,7 @@ pub struct SettingsArgs {
     solver: SolverArgs,
     /// Largest estimated memory, and output size, a run may need (e.g. `16GiB`): a run
     /// past it is refused before it starts, with its estimate.
-    #[arg(long, default_value = "4GiB")]
+    #[arg(long, default_value = SIZE_LIMIT_ARG)]
     size_limit: String,
     /// Keep a run whose output has a NaN or infinite sample as a success (a warning);
     /// by default it is an error (exit 2), with the output written.
@@ -124,6 +137,19 @@ impl SettingsArgs {
     /// The solver settings stated, parsed (units on times and rates).
     pub fn run_settings(&self) -> Result<RunSettings, String> {
         self.solver.run_settings()
+    }
+
+    /// The settings as command-line arguments again (those stated), for a job script
+    /// that runs the same sweep elsewhere.
+    pub fn to_args(&self) -> Vec<String> {
+        let mut a = self.solver.to_args();
+        if self.size_limit != SIZE_LIMIT_ARG {
+            a.extend(["--size-limit".to_string(), self.size_limit.clone()]);
+        }
+        if self.allow_nonfinite {
+            a.push("--allow-nonfinite".into());
+        }
+        a
     }
 
     /// The size limit, bytes.

@@ -1,13 +1,15 @@
 //! `gearc sweep` (a parameter grid run in parallel into a resumable results table, with
-//! trend plots) and `gearc merge` (join the tables of a sharded sweep): the command
-//! line's side; the work is in [`crate::sweep`].
+//! trend plots; `--status` for where a sharded sweep stands) and `gearc merge` (join the
+//! tables of a sharded sweep): the command line's side; the work is in [`crate::sweep`].
 
 use super::simulate::SettingsArgs;
 use super::{emit, emit_then, quantity, Outcome};
+use crate::cluster::slurm::{is_slurm_spec, resolve_shard, slurm_jobs};
 use crate::pipeline::{worker_count, DEFAULT_SIZE_LIMIT};
 use crate::simulate::SimOptions;
 use crate::sweep::plan::SweepRequest;
 use crate::sweep::report::write_companions;
+use crate::sweep::status::sweep_status;
 use crate::sweep::{
     merge_tables, parse_axis, parse_cases, parse_shard, plan, run_sweep, ErrorKind, Plan,
     SweepError, SweepOptions,
@@ -15,13 +17,12 @@ use crate::sweep::{
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-/// Arguments of `gearc sweep`.
+/// The grid of a sweep and how each run is made, shared by `gearc sweep` and
+/// `gearc cluster slurm` (which writes them into its job script).
 #[derive(Args, Debug)]
-pub struct SweepArgs {
-    /// The model file (.gear).
-    model: PathBuf,
+pub struct GridArgs {
     /// A swept parameter: `crack=0:0.005:0.5` (inclusive range) or `crack=0,0.25,0.5`;
     /// repeat for a grid.
     #[arg(long = "param", value_name = "NAME=RANGE")]
@@ -32,9 +33,6 @@ pub struct SweepArgs {
     /// Fixed overrides applied to every run.
     #[arg(long = "set", value_name = "NAME=VALUE")]
     sets: Vec<String>,
-    /// Run only slice K of N (`--shard 2/8`), for cluster job arrays.
-    #[arg(long)]
-    shard: Option<String>,
     /// Outputs whose indicators go into the table (default: all), comma-separated.
     #[arg(long)]
     outputs: Option<String>,
@@ -43,18 +41,63 @@ pub struct SweepArgs {
     keep_series: bool,
     #[command(flatten)]
     settings: SettingsArgs,
-    /// Worker threads (default: all cores; at most the cores unless --force-jobs).
+}
+
+impl GridArgs {
+    /// The arguments again, as given, for a job script that runs the same sweep.
+    pub fn to_args(&self) -> Vec<String> {
+        let mut a = Vec::new();
+        for p in &self.params {
+            a.extend(["--param".to_string(), p.clone()]);
+        }
+        if let Some(c) = &self.cases {
+            a.extend(["--cases".to_string(), c.clone()]);
+        }
+        for s in &self.sets {
+            a.extend(["--set".to_string(), s.clone()]);
+        }
+        if let Some(o) = &self.outputs {
+            a.extend(["--outputs".to_string(), o.clone()]);
+        }
+        if self.keep_series {
+            a.push("--keep-series".into());
+        }
+        a.extend(self.settings.to_args());
+        a
+    }
+}
+
+/// Arguments of `gearc sweep`.
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// The model file (.gear).
+    #[arg(required_unless_present = "status")]
+    model: Option<PathBuf>,
+    #[command(flatten)]
+    grid: GridArgs,
+    /// Run only slice K of N (`--shard 2/8`), for cluster job arrays; `--shard slurm/N`
+    /// takes K from SLURM_ARRAY_TASK_ID (task IDs 1 to N; `slurm/0-M` for an array
+    /// numbered from 0; bare `slurm` takes N from the array's declared range).
+    #[arg(long)]
+    shard: Option<String>,
+    /// Worker threads (default: SLURM_CPUS_PER_TASK under Slurm, else all cores; at
+    /// most the cores unless --force-jobs).
     #[arg(long, default_value_t = 0)]
     jobs: usize,
     /// Use --jobs as given even past the machine's cores.
     #[arg(long)]
     force_jobs: bool,
     /// Output folder (results.csv, sweep.json, results.arrow, trends/).
-    #[arg(short = 'o', long)]
-    out: PathBuf,
+    #[arg(short = 'o', long, required_unless_present = "status")]
+    out: Option<PathBuf>,
     /// No progress bar.
     #[arg(short, long)]
     quiet: bool,
+    /// Say which shards and runs of the sweep in these folders (one per shard) are
+    /// done, failed or missing, and what to run again; exit 0 when every run is ok,
+    /// 2 when some are not, 1 when the folders are not of one sweep.
+    #[arg(long, value_name = "DIR", num_args = 1.., conflicts_with_all = ["model", "out", "shard"])]
+    status: Vec<PathBuf>,
 }
 
 /// Arguments of `gearc merge`.
@@ -65,6 +108,10 @@ pub struct MergeArgs {
     /// The merged table to write (must not exist; its folder is created).
     #[arg(short = 'o', long)]
     out: PathBuf,
+    /// Merge shards that lack runs of their slice (a warning names them) instead of
+    /// refusing them.
+    #[arg(long)]
+    partial: bool,
 }
 
 /// The exit code of a sweep error.
@@ -77,7 +124,7 @@ fn outcome_of(e: &SweepError) -> Outcome {
 }
 
 /// Prints a sweep error and returns its exit code.
-fn fail(e: &SweepError) -> Outcome {
+pub(super) fn fail(e: &SweepError) -> Outcome {
     let text = e.to_string();
     if text.starts_with("error:") || text.contains("\n") {
         eprint!("{text}");
@@ -90,8 +137,12 @@ fn fail(e: &SweepError) -> Outcome {
     outcome_of(e)
 }
 
-/// The command line as a checked [`Plan`].
-fn plan_of(a: &SweepArgs) -> Result<Plan, SweepError> {
+/// A sweep's command line (model, grid, shard) as a checked [`Plan`].
+pub(super) fn plan_of(
+    model: &Path,
+    a: &GridArgs,
+    shard: Option<(usize, usize)>,
+) -> Result<Plan, SweepError> {
     let axes = a
         .params
         .iter()
@@ -118,7 +169,6 @@ fn plan_of(a: &SweepArgs) -> Result<Plan, SweepError> {
         Some(c) => parse_cases(c)?.into_iter().map(Some).collect(),
         None => vec![None],
     };
-    let shard = a.shard.as_deref().map(parse_shard).transpose()?;
     let settings = a.settings.run_settings().map_err(SweepError::Argument)?;
     let outputs: Vec<String> = a
         .outputs
@@ -131,7 +181,7 @@ fn plan_of(a: &SweepArgs) -> Result<Plan, SweepError> {
         })
         .unwrap_or_default();
     plan(&SweepRequest {
-        model: &a.model,
+        model,
         cases: &cases,
         axes: &axes,
         fixed: &fixed,
@@ -143,21 +193,61 @@ fn plan_of(a: &SweepArgs) -> Result<Plan, SweepError> {
     })
 }
 
+/// The shard `--shard` asks for: `K/N`, or from the Slurm array task's environment.
+fn shard_of(spec: Option<&str>) -> Result<Option<(usize, usize)>, SweepError> {
+    match spec {
+        None => Ok(None),
+        Some(s) if is_slurm_spec(s) => {
+            let sh = resolve_shard(s, &|k| std::env::var(k).ok()).map_err(SweepError::Argument)?;
+            eprintln!("shard {}/{} (from {})", sh.k, sh.n, sh.origin);
+            Ok(Some((sh.k, sh.n)))
+        }
+        Some(s) => parse_shard(s).map(Some),
+    }
+}
+
+/// Runs `gearc sweep --status`: exit 0 when every run is ok, 2 when some are not.
+fn status(dirs: &[PathBuf]) -> Outcome {
+    match sweep_status(dirs) {
+        Ok(st) => emit_then(
+            &st.render(),
+            if st.complete() {
+                Outcome::Success
+            } else {
+                Outcome::Failure
+            },
+        ),
+        Err(e) => fail(&e),
+    }
+}
+
 /// Runs `gearc sweep`.
 pub fn run(a: &SweepArgs) -> Outcome {
-    let plan = match plan_of(a) {
+    if !a.status.is_empty() {
+        return status(&a.status);
+    }
+    let (Some(model), Some(out)) = (&a.model, &a.out) else {
+        eprintln!("error: gearc sweep needs a model and -o (or --status DIR...)");
+        return Outcome::UserError;
+    };
+    let plan = match shard_of(a.shard.as_deref()).and_then(|sh| plan_of(model, &a.grid, sh)) {
         Ok(p) => p,
         Err(e) => return fail(&e),
     };
-    let (jobs, warning) = worker_count(a.jobs, a.force_jobs);
+    let requested = if a.jobs == 0 {
+        slurm_jobs(&|k| std::env::var(k).ok()).unwrap_or(0)
+    } else {
+        a.jobs
+    };
+    let (jobs, warning) = worker_count(requested, a.force_jobs);
     if let Some(w) = warning {
         eprintln!("warning: {w}");
     }
     let opts = SweepOptions {
-        keep_series: a.keep_series,
+        keep_series: a.grid.keep_series,
         jobs,
-        allow_nonfinite: a.settings.allow_nonfinite(),
-        size_limit: a.settings.size_limit().unwrap_or(DEFAULT_SIZE_LIMIT),
+        allow_nonfinite: a.grid.settings.allow_nonfinite(),
+        size_limit: a.grid.settings.size_limit().unwrap_or(DEFAULT_SIZE_LIMIT),
     };
     let pb = if a.quiet || !std::io::stderr().is_terminal() {
         None
@@ -175,7 +265,7 @@ pub fn run(a: &SweepArgs) -> Outcome {
         Some(pb)
     };
     let started = std::time::Instant::now();
-    let finished = run_sweep(&plan, &opts, &a.out, |done, _| {
+    let finished = run_sweep(&plan, &opts, out, |done, _| {
         if let Some(pb) = &pb {
             pb.set_position(done as u64);
         }
@@ -188,7 +278,7 @@ pub fn run(a: &SweepArgs) -> Outcome {
         Err(e) => return fail(&e),
     };
     let wall = started.elapsed().as_secs_f64();
-    if let Err(e) = write_companions(&a.out, &finished.columns, &finished.rows, &finished.record) {
+    if let Err(e) = write_companions(out, &finished.columns, &finished.rows, &finished.record) {
         eprintln!("warning: {e}");
     }
     let report = &finished.report;
@@ -199,7 +289,7 @@ pub fn run(a: &SweepArgs) -> Outcome {
         report.skipped,
         report.failed,
         wall,
-        a.out.join("results.csv").display()
+        out.join("results.csv").display()
     );
     if let Err(o) = emit(&text) {
         return o;
@@ -213,7 +303,7 @@ pub fn run(a: &SweepArgs) -> Outcome {
 
 /// Runs `gearc merge`.
 pub fn merge(a: &MergeArgs) -> Outcome {
-    match merge_tables(&a.inputs, &a.out) {
+    match merge_tables(&a.inputs, &a.out, a.partial) {
         Ok(r) => {
             for w in &r.warnings {
                 eprintln!("warning: {w}");

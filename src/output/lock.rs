@@ -85,6 +85,31 @@ impl FolderLock {
     }
 }
 
+/// Who holds `dir`'s lock now (`gearc sweep (process 12 on node3)`), or `None` when
+/// nobody does; read-only apart from a lock taken and dropped at once, for
+/// `gearc sweep --status`.
+pub fn lock_holder(dir: &Path) -> Option<String> {
+    let mut file = File::open(dir.join(LOCK_FILE)).ok()?;
+    match file.try_lock_shared() {
+        Ok(()) => {
+            // Best effort: the shared lock goes with the handle anyway.
+            let _ = file.unlock();
+            None
+        }
+        Err(std::fs::TryLockError::WouldBlock) => {
+            let mut holder = String::new();
+            let _ = file.read_to_string(&mut holder);
+            let holder = holder.trim();
+            Some(if holder.is_empty() {
+                "another process".to_string()
+            } else {
+                holder.to_string()
+            })
+        }
+        Err(std::fs::TryLockError::Error(_)) => None,
+    }
+}
+
 impl Drop for FolderLock {
     fn drop(&mut self) {
         // The record is cleared so a later reader does not mistake it for a holder; the
@@ -115,7 +140,10 @@ mod tests {
         let m = e.to_string();
         assert!(m.contains("in use by gearc sweep (process"), "{m}");
         assert!(m.contains(&std::process::id().to_string()), "{m}");
+        let holder = lock_holder(dir.path()).unwrap();
+        assert!(holder.starts_with("gearc sweep (process"), "{holder}");
         drop(first);
+        assert_eq!(lock_holder(dir.path()), None);
         assert!(FolderLock::acquire(dir.path(), "gearc merge").is_ok());
     }
 }

@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 
 pub use arrow_file::{read_arrow_ipc, write_arrow_ipc};
 pub use csv_file::{read_csv, write_csv};
-pub use lock::{FolderLock, LockError, LOCK_FILE};
+pub use lock::{lock_holder, FolderLock, LockError, LOCK_FILE};
 pub use results::{ResultsTable, Row, Value};
 pub use staging::{Staging, StagingError, SUMMARY};
 pub use table_arrow::write_table_arrow;

@@ -136,6 +136,26 @@ impl ResultsTable {
         parse(path, &content)
     }
 
+    /// Reads a table that may still be written or was interrupted, read-only: its
+    /// complete rows, and whether a partial last line (a run being appended, or one
+    /// killed mid-write, redone on resume) was left out. For `gearc sweep --status`.
+    pub fn read_complete_rows(
+        path: impl AsRef<Path>,
+    ) -> Result<(Vec<String>, Vec<Row>, bool), OutputError> {
+        let path = path.as_ref();
+        let content = std::fs::read(path).map_err(io_error(path))?;
+        let complete = content
+            .iter()
+            .rposition(|&b| b == b'\n')
+            .map_or(0, |i| i + 1);
+        let partial = complete < content.len();
+        if complete == 0 {
+            return Ok((Vec::new(), Vec::new(), partial));
+        }
+        let (columns, rows) = parse(path, &content[..complete])?;
+        Ok((columns, rows, partial))
+    }
+
     /// The column names, in file order.
     pub fn columns(&self) -> &[String] {
         &self.columns
@@ -313,6 +333,23 @@ mod tests {
         assert!(e.contains("line 3 is incomplete"), "{e}");
         std::fs::write(&path, format!("{full}Case 2,0.25\n")).unwrap();
         assert!(ResultsTable::read(&path).is_err());
+    }
+
+    #[test]
+    fn complete_rows_are_read_without_the_partial_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("results.csv");
+        let mut t = ResultsTable::open(&path, &COLUMNS).unwrap();
+        t.append(row("Case 1", 0.0, 1.0)).unwrap();
+        drop(t);
+        let full = std::fs::read_to_string(&path).unwrap();
+        std::fs::write(&path, format!("{full}Case 2,0.25,1.2")).unwrap();
+        let (columns, rows, partial) = ResultsTable::read_complete_rows(&path).unwrap();
+        assert_eq!((columns.len(), rows.len(), partial), (4, 1, true));
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap().len(),
+            full.len() + 15
+        );
     }
 
     #[test]

@@ -1,13 +1,15 @@
 //! `gearc merge`: the shards' tables joined into one, after checking that they are the
 //! shards of one sweep: every row complete and every numeric cell a number, one set of
-//! columns and settings, one grid, and every shard present (from each table's
-//! `sweep.json`). The merged folder gets the same files as a sweep's: `results.csv`,
-//! `sweep.json`, `results.arrow` and `trends/`.
+//! columns and settings, one grid, every shard present and every run of each shard's
+//! slice in its table (from each table's `sweep.json`; `--partial` lets a merge of
+//! unfinished shards through with a warning). The merged folder gets the same files as
+//! a sweep's, through [`write_companions`]: `results.csv`, `sweep.json`,
+//! `results.arrow` and `trends/` (and whatever format is added there).
 
 use super::record::SweepRecord;
 use super::report::write_companions;
 use super::run::{INDICATORS, SETTINGS};
-use super::SweepError;
+use super::{shard_size, SweepError};
 use crate::output::{FolderLock, ResultsTable, Row, Value};
 use std::collections::{BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
@@ -78,6 +80,8 @@ fn settings_text(r: &Row) -> String {
 /// has one.
 fn check_records(
     inputs: &[PathBuf],
+    keys: &[BTreeSet<String>],
+    partial: bool,
     warnings: &mut Vec<String>,
 ) -> Result<Option<SweepRecord>, SweepError> {
     let dir = |p: &PathBuf| p.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -102,6 +106,22 @@ fn check_records(
                 inputs[0].display()
             )));
         };
+        if r.settings != first.settings {
+            let show = |r: &SweepRecord| {
+                r.settings
+                    .iter()
+                    .map(|(k, v)| format!("{k} {v:e}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            return Err(SweepError::Incompatible(format!(
+                "{} was run with {}, {} with {}: only shards of one sweep can be merged",
+                p.display(),
+                show(r),
+                inputs[0].display(),
+                show(&first)
+            )));
+        }
         if r.grid_hash != first.grid_hash || r.shard.map(|s| s[1]) != first.shard.map(|s| s[1]) {
             return Err(SweepError::Incompatible(format!(
                 "{} is {}, but {} is {}: only shards of one sweep can be merged",
@@ -129,12 +149,67 @@ fn check_records(
             )));
         }
     }
+    check_complete(inputs, &records, keys, &first, partial, warnings)?;
     Ok(Some(first))
 }
 
+/// Refuses shards whose tables lack runs of their slice (an array task cancelled or
+/// timed out part-way), unless `partial`, when it is a warning.
+fn check_complete(
+    inputs: &[PathBuf],
+    records: &[Option<SweepRecord>],
+    keys: &[BTreeSet<String>],
+    first: &SweepRecord,
+    partial: bool,
+    warnings: &mut Vec<String>,
+) -> Result<(), SweepError> {
+    let n = first.shard.map_or(1, |[_, n]| n);
+    let mut short = Vec::new();
+    for k in 1..=n {
+        let mut have: BTreeSet<&String> = BTreeSet::new();
+        let mut tables = Vec::new();
+        for ((p, r), ks) in inputs.iter().zip(records).zip(keys) {
+            if r.as_ref().and_then(|r| r.shard).map_or(1, |[k, _]| k) == k {
+                have.extend(ks);
+                tables.push(p.display().to_string());
+            }
+        }
+        let want = shard_size(first.grid_runs, k, n);
+        if have.len() < want {
+            let what = if n > 1 {
+                format!("shard {k}/{n}")
+            } else {
+                "the sweep".to_string()
+            };
+            short.push(format!(
+                "{what} has {} of its {want} runs ({})",
+                have.len(),
+                tables.join(", ")
+            ));
+        }
+    }
+    if short.is_empty() {
+        return Ok(());
+    }
+    let text = short.join("; ");
+    if partial {
+        warnings.push(format!("merged without the runs still missing: {text}"));
+        return Ok(());
+    }
+    Err(SweepError::Incompatible(format!(
+        "{text}: run it again into its folder (finished runs are skipped; `gearc sweep \
+         --status` lists what is left), or merge what there is with --partial"
+    )))
+}
+
 /// Joins the shards' tables into `output` (a new `results.csv`, its folder created),
-/// keeping each key's ok row (else its first row).
-pub fn merge_tables(inputs: &[PathBuf], output: &Path) -> Result<MergeReport, SweepError> {
+/// keeping each key's ok row (else its first row); `partial` merges shards that lack
+/// runs, with a warning, instead of refusing them.
+pub fn merge_tables(
+    inputs: &[PathBuf],
+    output: &Path,
+    partial: bool,
+) -> Result<MergeReport, SweepError> {
     if inputs.is_empty() {
         return Err(SweepError::Argument(
             "give the shards' results.csv files to merge".into(),
@@ -145,8 +220,10 @@ pub fn merge_tables(inputs: &[PathBuf], output: &Path) -> Result<MergeReport, Sw
     let mut rows: Vec<Row> = Vec::new();
     let mut seen: HashMap<String, usize> = HashMap::new();
     let mut settings: Option<(String, PathBuf)> = None;
+    let mut keys: Vec<BTreeSet<String>> = Vec::new();
     for p in inputs {
         let (cols, table) = read_input(p)?;
+        let mut mine = BTreeSet::new();
         match &columns {
             None => columns = Some(cols),
             Some(c) if *c != cols => {
@@ -179,6 +256,7 @@ pub fn merge_tables(inputs: &[PathBuf], output: &Path) -> Result<MergeReport, Sw
                 )));
             };
             let ok = matches!(r.get("status"), Some(Value::Text(s)) if s == "ok");
+            mine.insert(key.clone());
             match seen.get(&key) {
                 None => {
                     seen.insert(key, rows.len());
@@ -194,8 +272,19 @@ pub fn merge_tables(inputs: &[PathBuf], output: &Path) -> Result<MergeReport, Sw
                 }
             }
         }
+        keys.push(mine);
     }
-    let record = check_records(inputs, &mut report.warnings)?;
+    let record = check_records(inputs, &keys, partial, &mut report.warnings)?;
+    let failed = rows
+        .iter()
+        .filter(|r| !matches!(r.get("status"), Some(Value::Text(s)) if s == "ok"))
+        .count();
+    if failed > 0 {
+        report.warnings.push(format!(
+            "{failed} runs failed (status failed, with their error in the table); re-run \
+             their shards to try them again"
+        ));
+    }
     let columns = columns.unwrap_or_default();
     if output.exists() {
         return Err(SweepError::Argument(format!(

@@ -15,7 +15,8 @@
 //! * [`run`], the parallel runs into the table;
 //! * [`record`], the `sweep.json` record;
 //! * [`report`], `results.arrow` and `trends/` from the typed table in memory;
-//! * [`merge`], joining shards.
+//! * [`merge`], joining shards;
+//! * [`status`], which runs and shards of a sweep are done, failed or missing.
 
 mod error;
 pub mod merge;
@@ -23,6 +24,7 @@ pub mod plan;
 pub mod record;
 pub mod report;
 pub mod run;
+pub mod status;
 
 pub use error::{ErrorKind, SweepError};
 pub use merge::merge_tables;
@@ -219,6 +221,15 @@ pub fn shard(runs: Vec<RunSpec>, k: usize, n: usize) -> Vec<RunSpec> {
         .collect()
 }
 
+/// How many runs shard K of N holds in a grid of `runs` (what [`shard`] keeps).
+pub fn shard_size(runs: usize, k: usize, n: usize) -> usize {
+    if n == 0 || k == 0 || k > runs {
+        0
+    } else {
+        (runs - k) / n + 1
+    }
+}
+
 /// A stable 64-bit hash (FNV-1a) of the grid's keys in order, as 16 hex digits: the
 /// same grid gives the same hash on every machine and build, so shards can be matched.
 pub fn grid_hash(runs: &[RunSpec]) -> String {
@@ -270,6 +281,10 @@ mod tests {
             .map(|r| r.key())
             .collect();
         keys.sort();
+        for k in 1..=5 {
+            assert_eq!(shard(g.clone(), k, 5).len(), shard_size(g.len(), k, 5));
+        }
+        assert_eq!(shard_size(3, 4, 4), 0);
         let mut all: Vec<String> = g.iter().map(|r| r.key()).collect();
         all.sort();
         assert_eq!(keys, all);
