@@ -318,3 +318,57 @@ fn status_says_what_is_done_failed_missing_and_running() {
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o.stderr).contains("one sweep"), "{}", text(&o.stderr));
 }
+
+#[test]
+fn the_example_is_what_the_generator_writes() {
+    // examples/cluster/ was made in a checkout at /srv/gearc; made again in a temporary
+    // submit folder, with that folder and this checkout read as /srv/gearc, it is the same.
+    let dir = tempfile::tempdir().unwrap();
+    let submit = std::fs::canonicalize(dir.path()).unwrap();
+    let o = run(bin()
+        .current_dir(&submit)
+        .args(["cluster", "slurm"])
+        .arg(root().join("models/uofa_stage2.gear"))
+        .args([
+            "--param",
+            "crack=0:0.005:0.5",
+            "--cases",
+            "1..8",
+            "--tasks",
+            "16",
+        ])
+        .args([
+            "--cpus-per-task",
+            "4",
+            "--time",
+            "01:00:00",
+            "--node-cpus",
+            "4",
+        ])
+        .args([
+            "--gearc",
+            "/srv/gearc/target/release/gearc",
+            "-o",
+            "out/sweep-808",
+        ]));
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let as_example = |t: &str| {
+        t.replace(submit.to_str().unwrap(), "/srv/gearc")
+            .replace(root().to_str().unwrap(), "/srv/gearc")
+    };
+    for name in ["sweep.sbatch", "merge.sbatch", "submit.sh"] {
+        let made = std::fs::read_to_string(submit.join("out/sweep-808/slurm").join(name)).unwrap();
+        let example =
+            std::fs::read_to_string(root().join("examples/cluster/sweep-808").join(name)).unwrap();
+        assert_eq!(
+            as_example(&made),
+            example,
+            "examples/cluster/sweep-808/{name}"
+        );
+    }
+    let readme = std::fs::read_to_string(root().join("examples/cluster/README.md")).unwrap();
+    assert!(
+        readme.contains(&as_example(&text(&o.stdout))),
+        "the README's printed lines"
+    );
+}

@@ -79,11 +79,11 @@ impl JobSpec {
         [
             format!(
                 "jid=$(sbatch --parsable {})",
-                shell_quote(&self.sweep_script())
+                shell_quote(self.sweep_script())
             ),
             format!(
                 "sbatch --dependency=afterany:${{jid%%;*}} {}",
-                shell_quote(&self.merge_script())
+                shell_quote(self.merge_script())
             ),
         ]
     }
