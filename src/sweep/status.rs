@@ -140,15 +140,14 @@ impl SweepStatus {
                 .map(ToString::to_string)
                 .collect::<Vec<_>>()
                 .join(",");
-            let (what, folders) = if rerun.len() == 1 {
-                ("shard", "its folder")
-            } else {
-                ("shards", "their folders")
+            let (what, folders, k) = match rerun.as_slice() {
+                [one] => ("shard", "its folder", one.to_string()),
+                _ => ("shards", "their folders", "K".to_string()),
             };
             let _ = writeln!(
                 out,
                 "to finish: re-run {what} {list} into {folders} (gearc sweep ... \
-                 --shard K/{n}; finished runs are skipped), under Slurm: \
+                 --shard {k}/{n}; finished runs are skipped), under Slurm: \
                  sbatch --array={list} <the sweep's job script>"
             );
         }
