@@ -47,11 +47,14 @@ if ! have_slurm; then
 fi
 [ "$(id -u)" = 0 ] || skip "slurmd runs jobs as their users, which needs root"
 
+# GEARC: the binary to test (scripts/test.sh passes the one `cargo test` built).
 gearc=${GEARC:-}
 if [ -z "$gearc" ]; then
   cargo build --quiet
   gearc=$root/target/debug/gearc
 fi
+[ -x "$gearc" ] || { say "FAILED: $gearc is not an executable"; exit 1; }
+gearc=$(cd "$(dirname "$gearc")" && pwd)/$(basename "$gearc")
 
 work=$(mktemp -d -t gearc-slurm-e2e.XXXXXX)
 chmod 755 "$work"
