@@ -9,6 +9,5 @@ cargo clippy --all-targets --quiet -- -D warnings
 cargo test --quiet
 # Cluster sweeps on a real Slurm, set up on this machine (installed from Debian's packages
 # when possible, else skipped with the reason; docs/cluster.md), bounded to 10 minutes.
-# It runs the gearc `cargo test` just built (a `cargo build` would build the library
-# again, without the dev-dependencies' features).
+# It runs the gearc `cargo test` just built (a `cargo build` here rebuilt the library).
 GEARC=target/debug/gearc timeout --kill-after=30 600 bash scripts/slurm-e2e.sh
