@@ -313,6 +313,15 @@ fn status_says_what_is_done_failed_missing_and_running() {
     );
     assert!(t.contains("failed pinion_bearing.clearance=-1"), "{t}");
 
+    // Nothing started at all (every task failed before its sweep began).
+    let o = status(&[&never]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stdout).contains("shard-9: not started"),
+        "{}",
+        text(&o.stdout)
+    );
+
     // Folders of two sweeps.
     let o = status(&[&s[0], &failing]);
     assert_eq!(o.status.code(), Some(1));

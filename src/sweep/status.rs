@@ -90,7 +90,10 @@ impl SweepStatus {
     pub fn render(&self) -> String {
         let mut out = String::new();
         let Some((runs, hash)) = &self.grid else {
-            out.push_str("no sweep has started in the folders given (none has a sweep.json)\n");
+            out.push_str("no sweep has started in the folders given (none has a sweep.json):\n");
+            for d in &self.not_started {
+                let _ = writeln!(out, "  {}: not started", d.display());
+            }
             return out;
         };
         let n = self.shards.len();
