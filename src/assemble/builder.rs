@@ -99,10 +99,23 @@ impl<'m> Builder<'m> {
         }
     }
 
+    /// The coordinates (not velocities or auxiliary states) an expression depends on,
+    /// ascending.
+    fn coordinates_of(&mut self, e: NodeId) -> Vec<usize> {
+        self.diff
+            .vars(&self.g, e)
+            .into_iter()
+            .map(|i| i as usize)
+            .filter(|&i| i < self.n)
+            .collect()
+    }
+
     /// Total time derivative of an expression of (q, t): sum dE/dq_i v_i + dE/dt.
     pub fn rate(&mut self, e: NodeId) -> NodeId {
         let mut terms = Vec::new();
-        for i in 0..self.n {
+        // Only the coordinates `e` depends on (ascending, as 0..n would visit them), so
+        // an element costs its own size, not the model's.
+        for i in self.coordinates_of(e) {
             let d = self.diff.diff(&mut self.g, e, Wrt::Var(i as u32));
             if self.g.as_const(d) != Some(0.0) {
                 let t = self.g.mul(d, self.v[i]);
@@ -139,7 +152,7 @@ impl<'m> Builder<'m> {
 
     /// Q_i -= f * d(delta)/d(q_i), optionally gated by a contact switch (mode, guard).
     pub fn distribute(&mut self, delta: NodeId, f: NodeId, gate: Option<(usize, NodeId)>) {
-        for i in 0..self.n {
+        for i in self.coordinates_of(delta) {
             let d = self.diff.diff(&mut self.g, delta, Wrt::Var(i as u32));
             if self.g.as_const(d) == Some(0.0) {
                 continue;

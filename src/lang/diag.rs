@@ -81,6 +81,8 @@ pub mod codes {
     pub const ASSEMBLY: &str = "E0312";
     /// Gears on one mate whose tip circles overlap.
     pub const TIPS_OVERLAP: &str = "E0313";
+    /// Loops and sums running more iterations in all than an elaboration may.
+    pub const TOO_MUCH_WORK: &str = "E0320";
     /// Warning: the file declares nothing.
     pub const EMPTY: &str = "W0001";
     /// Warning: a body with no bearing or joint.

@@ -50,13 +50,18 @@ pub fn of_model(
     model: &crate::model::InstanceModel,
     max_coordinates: usize,
 ) -> Result<(LinearModel, Statics), String> {
-    let lm = super::prepare::build(model.clone()).map_err(|e| e.message)?;
-    if lm.compiled.n > max_coordinates {
+    // Counted before anything is compiled, so a huge model costs nothing here.
+    let dofs: usize = model
+        .bodies
+        .iter()
+        .map(|b| b.dofs.x as usize + b.dofs.y as usize + b.dofs.rot as usize)
+        .sum();
+    if dofs > max_coordinates {
         return Err(format!(
-            "{} coordinates, more than {max_coordinates}; run `gearc modes`",
-            lm.compiled.n
+            "{dofs} coordinates, more than {max_coordinates}; run `gearc modes`"
         ));
     }
+    let lm = super::prepare::build(model.clone()).map_err(|e| e.message)?;
     let lin = super::linearise(&lm.compiled)?;
     let modal = super::modal_analysis(&lm, &lin);
     let s = statics(&lm, &lin, &modal);

@@ -46,6 +46,14 @@ impl Differentiator {
         s
     }
 
+    /// Whether a node depends on variable `i`, without copying its dependence set.
+    fn depends_on(&mut self, g: &Graph, id: NodeId, i: u32) -> bool {
+        if !self.deps.contains_key(&id) {
+            self.vars(g, id);
+        }
+        self.deps[&id].contains(&i)
+    }
+
     fn depends_on_time(&mut self, g: &Graph, id: NodeId) -> bool {
         if let Some(&b) = self.time_deps.get(&id) {
             return b;
@@ -64,7 +72,7 @@ impl Differentiator {
     /// d(id)/d(wrt), built in the same graph.
     pub fn diff(&mut self, g: &mut Graph, id: NodeId, wrt: Wrt) -> NodeId {
         let relevant = match wrt {
-            Wrt::Var(i) => self.vars(g, id).contains(&i),
+            Wrt::Var(i) => self.depends_on(g, id, i),
             Wrt::Time => self.depends_on_time(g, id),
         };
         if !relevant {

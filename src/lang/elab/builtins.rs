@@ -410,6 +410,7 @@ impl<'s> Elab<'s> {
                 .hint("is a count (such as an array's size) zero or negative?"),
             );
         }
+        self.count_iterations(b - a + 1, &e.span)?;
         let mut acc: Option<(Expr, Dim)> = None;
         for i in a..=b {
             self.loops.push((var.name.clone(), i as f64));

@@ -5,21 +5,22 @@ use crate::lang::diag::{codes, Diagnostic};
 
 impl<'s> Elab<'s> {
     pub(super) fn checks(&mut self) {
+        // Held in translation by a bearing (as its body or its anchor) or a joint; a
+        // mesh alone does not hold a body's centre (W0002, docs/language.md). One pass
+        // over the supports, so the check is linear in the model's size.
+        let mut held = vec![false; self.out.bodies.len()];
+        for br in &self.out.bearings {
+            held[br.body] = true;
+            if let crate::model::Anchor::Body(o) = br.anchor {
+                held[o] = true;
+            }
+        }
+        for j in self.out.joints.iter().filter(|j| j.dofs.x || j.dofs.y) {
+            held[j.a] = true;
+            held[j.b] = true;
+        }
         for (i, b) in self.out.bodies.iter().enumerate() {
-            // Held in translation by a bearing (as its body or its anchor) or a joint; a
-            // mesh alone does not hold a body's centre (W0002, docs/language.md).
-            let translates = b.dofs.x || b.dofs.y;
-            let supported = !translates
-                || self
-                    .out
-                    .bearings
-                    .iter()
-                    .any(|br| br.body == i || br.anchor == crate::model::Anchor::Body(i))
-                || self
-                    .out
-                    .joints
-                    .iter()
-                    .any(|j| (j.a == i || j.b == i) && (j.dofs.x || j.dofs.y));
+            let supported = !(b.dofs.x || b.dofs.y) || held[i];
             if !supported {
                 let d = Diagnostic::warning(
                     codes::UNSUPPORTED,

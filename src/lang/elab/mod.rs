@@ -35,6 +35,31 @@ use scope::prescan;
 use std::collections::{BTreeMap, HashMap};
 use std::rc::Rc;
 
+/// Most iterations of `for` loops and `sum`s one elaboration may run in all, nested
+/// ones multiplied out (a nested `sum` over 1e5 x 1e5 would take hours).
+pub(super) const MAX_ITERATIONS: u64 = 20_000_000;
+
+impl Elab<'_> {
+    /// Counts `n` more iterations starting at `span`; past [`MAX_ITERATIONS`] in all,
+    /// an error.
+    pub(super) fn count_iterations(&mut self, n: i64, span: &Span) -> R<()> {
+        self.iterations = self.iterations.saturating_add(n.max(0) as u64);
+        if self.iterations > MAX_ITERATIONS {
+            return self.fail(
+                Diagnostic::error(
+                    codes::TOO_MUCH_WORK,
+                    format!(
+                        "the model's loops and sums run more than {MAX_ITERATIONS} iterations in all"
+                    ),
+                )
+                .at(span, "this one passes the limit")
+                .hint("nested loops multiply: is a range larger than meant?"),
+            );
+        }
+        Ok(())
+    }
+}
+
 /// Longest `for` range and `sum` range.
 const MAX_RANGE: i64 = 100_000;
 /// Deepest nesting of model instances.
@@ -117,7 +142,9 @@ impl Value {
 #[derive(Clone, Debug)]
 enum Slot {
     One(Value, Span),
-    Many(BTreeMap<i64, Value>, Span),
+    /// An array's elements, shared: looking a name up clones the slot, which must not
+    /// copy the array (that made `for` loops over arrays quadratic).
+    Many(std::rc::Rc<BTreeMap<i64, Value>>, Span),
 }
 
 /// The names of one model instance.
@@ -153,6 +180,8 @@ pub(super) struct Elab<'s> {
     /// Where `simulation(...)` was given, once it was.
     simulation_at: Option<Span>,
     loops: Vec<(String, f64)>,
+    /// Iterations of `for` and `sum` so far, against [`MAX_ITERATIONS`].
+    iterations: u64,
     depth: usize,
     /// Mesh stiffness tables computed by this elaboration (failures too, so that each
     /// is reported once).
@@ -206,6 +235,7 @@ impl<'s> Elab<'s> {
             loops: Vec::new(),
             depth: 0,
             pe_cache: Vec::new(),
+            iterations: 0,
             stiffness,
         };
         e.out.files = sources.files.iter().map(|f| f.name.clone()).collect();

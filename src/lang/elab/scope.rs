@@ -5,7 +5,7 @@ use crate::lang::diag::{codes, did_you_mean, Diagnostic, Sources};
 use crate::lang::syntax::{self as ast, DeclName, ExprKind, Item, ItemKind};
 use crate::lang::units::Dim;
 use crate::model::{Expr, Span};
-use std::collections::{BTreeMap, HashMap};
+use std::collections::HashMap;
 use std::f64::consts::PI;
 
 const BUILTINS: &[&str] = &["ground", "pi", "time", "true", "false"];
@@ -85,9 +85,9 @@ impl<'s> Elab<'s> {
                 let slot = scope
                     .slots
                     .entry(key)
-                    .or_insert_with(|| Slot::Many(BTreeMap::new(), span.clone()));
+                    .or_insert_with(|| Slot::Many(Default::default(), span.clone()));
                 if let Slot::Many(m, _) = slot {
-                    m.insert(i, v);
+                    std::rc::Rc::make_mut(m).insert(i, v);
                 }
             }
         }

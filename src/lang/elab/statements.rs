@@ -66,6 +66,7 @@ impl<'s> Elab<'s> {
                         .at(&to.span, format!("at most {MAX_RANGE} iterations")),
                     );
                 }
+                self.count_iterations(b - a + 1, &item.span)?;
                 for v in a..=b {
                     self.loops.push((var.name.clone(), v as f64));
                     self.items(body, scope, false);
