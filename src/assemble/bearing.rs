@@ -5,7 +5,7 @@
 use super::builder::Builder;
 use super::error::{AssembleError, AssembleErrorKind};
 use super::ContactSwitch;
-use crate::model::{Anchor, Bearing, Coord};
+use crate::model::{Anchor, Bearing, Coord, Span};
 use crate::symbolic::{NodeId, Unary};
 
 /// Adds bearing `ki`'s forces; a clearance bearing adds its contact switch to `switches`.
@@ -15,7 +15,8 @@ pub(super) fn contribute(
     br: &Bearing,
     switches: &mut Vec<ContactSwitch>,
 ) -> Result<(), AssembleError> {
-    let (rel, rot_rel) = relative_motion(b, br)?;
+    let what = format!("bearing `{}`", br.name);
+    let (rel, rot_rel) = relative_motion(b, br.body, br.anchor, &what, &br.span)?;
     b.bearing_rel.push(rel);
     if br.clearance > 0.0 {
         clearance_contact(b, ki, br, rel, switches)?;
@@ -43,14 +44,22 @@ pub(super) fn contribute(
 }
 
 /// The body's displacement relative to its support point (x, y in the body's frame
-/// axes), and its rotation relative to the anchor's.
-fn relative_motion(b: &mut Builder, br: &Bearing) -> Result<([NodeId; 2], NodeId), AssembleError> {
+/// axes), and its rotation relative to the anchor's: what a bearing between `body` and
+/// `anchor` deflects by (also the `rel_x`, `rel_y`, `rel_rot` signals of elements).
+/// `what` names the element in messages (`bearing `b``).
+pub(super) fn relative_motion(
+    b: &mut Builder,
+    body_id: usize,
+    anchor: Anchor,
+    what: &str,
+    span: &Span,
+) -> Result<([NodeId; 2], NodeId), AssembleError> {
     let m = b.m;
-    let body = &m.bodies[br.body];
-    let d = b.bodies[br.body].d;
-    match br.anchor {
+    let body = &m.bodies[body_id];
+    let d = b.bodies[body_id].d;
+    match anchor {
         Anchor::Ground | Anchor::Frame(_) => {
-            let anchor_frame = match br.anchor {
+            let anchor_frame = match anchor {
                 Anchor::Frame(f) => f,
                 _ => 0,
             };
@@ -65,18 +74,18 @@ fn relative_motion(b: &mut Builder, br: &Bearing) -> Result<([NodeId; 2], NodeId
                 return Err(AssembleError::new(
                     AssembleErrorKind::BearingOffCentreAnchor,
                     format!(
-                        "bearing `{}`: `{}` sits off-centre in rotating frame `{}` but is supported on {support}; support it on that frame or on a body in it",
-                        br.name, body.name, m.frames[body.frame].name
+                        "{what}: `{}` sits off-centre in rotating frame `{}` but is supported on {support}; support it on that frame or on a body in it",
+                        body.name, m.frames[body.frame].name
                     ),
-                    &br.span,
+                    span,
                 ));
             }
-            Ok((d, b.bodies[br.body].rot))
+            Ok((d, b.bodies[body_id].rot))
         }
         Anchor::Body(o) => {
             let other = &m.bodies[o];
             if other.frame != body.frame {
-                return across_frames(b, br, o);
+                return across_frames(b, body_id, o, what, span);
             }
             // The support point is the point of `other` under `body`'s nominal centre:
             // at p_o + d_o + R(rot_o) (p_b - p_o). The spring acts in `other`'s axes, so
@@ -96,7 +105,7 @@ fn relative_motion(b: &mut Builder, br: &Bearing) -> Result<([NodeId; 2], NodeId
             let [ox, oy] = turned_offset(b, r, orot);
             let relx = b.g.add(ax, ox);
             let rely = b.g.add(ay, oy);
-            let rr = b.g.sub(b.bodies[br.body].rot, orot);
+            let rr = b.g.sub(b.bodies[body_id].rot, orot);
             Ok(([relx, rely], rr))
         }
     }
@@ -126,31 +135,33 @@ fn turned_offset(b: &mut Builder, r: [f64; 2], theta: NodeId) -> [NodeId; 2] {
 /// centres are on the axis; the other's displacement is rotated into this body's axes.
 fn across_frames(
     b: &mut Builder,
-    br: &Bearing,
+    body_id: usize,
     o: usize,
+    what: &str,
+    span: &Span,
 ) -> Result<([NodeId; 2], NodeId), AssembleError> {
-    let body = &b.m.bodies[br.body];
+    let body = &b.m.bodies[body_id];
     let other = &b.m.bodies[o];
     let centred = |p: [f64; 2]| p[0] == 0.0 && p[1] == 0.0;
     if !(centred(body.position) && centred(other.position)) {
         return Err(AssembleError::new(
             AssembleErrorKind::BearingAcrossFrames,
             format!(
-                "bearing `{}` joins `{}` and `{}`, which are described in different frames and are not both centred on the axis; off-axis bodies in different frames move relative to each other",
-                br.name, body.name, other.name
+                "{what} joins `{}` and `{}`, which are described in different frames and are not both centred on the axis; off-axis bodies in different frames move relative to each other",
+                body.name, other.name
             ),
-            &br.span,
+            span,
         ));
     }
     let (of, bf) = (other.frame, body.frame);
-    let d = b.bodies[br.body].d;
-    let po = b.frame_angle(of, &br.span)?;
-    let pb = b.frame_angle(bf, &br.span)?;
+    let d = b.bodies[body_id].d;
+    let po = b.frame_angle(of, span)?;
+    let pb = b.frame_angle(bf, span)?;
     let rel_angle = b.g.sub(po, pb);
     let od = b.rotate(b.bodies[o].d, rel_angle);
     let relx = b.g.sub(d[0], od[0]);
     let rely = b.g.sub(d[1], od[1]);
-    let rr = b.g.sub(b.bodies[br.body].rot, b.bodies[o].rot);
+    let rr = b.g.sub(b.bodies[body_id].rot, b.bodies[o].rot);
     Ok(([relx, rely], rr))
 }
 

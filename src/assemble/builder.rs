@@ -4,6 +4,7 @@
 
 use super::coordinates::CoordinateLayout;
 use super::error::{AssembleError, AssembleErrorKind};
+use super::ContactSwitch;
 use crate::model::{Axes, BinOp, Coord, Expr, Func, InstanceModel, Signal, Span};
 use crate::symbolic::{Binary, Differentiator, Graph, NodeId, Unary, Wrt};
 use std::collections::HashMap;
@@ -52,6 +53,14 @@ pub(super) struct Builder<'m> {
     pub bearing_rel: Vec<[NodeId; 2]>,
     /// Each mesh's force, deflection and stiffness, in mesh order.
     pub mesh_nodes: Vec<MeshNodes>,
+    /// Contact switches of elements' `gap`s, numbered after the bearings' (set by
+    /// `assemble` before the elements contribute).
+    pub switches: Vec<ContactSwitch>,
+    /// The mode of each gap's switching function, so that `gap(d, c)` and
+    /// `engaged(d, c)` of one element share one switch.
+    pub gap_modes: HashMap<NodeId, usize>,
+    /// The element whose expressions are being translated, naming its switches.
+    pub owner: String,
 }
 
 impl<'m> Builder<'m> {
@@ -84,6 +93,9 @@ impl<'m> Builder<'m> {
             bearing_force: HashMap::new(),
             bearing_rel: Vec::new(),
             mesh_nodes: Vec::new(),
+            switches: Vec::new(),
+            gap_modes: HashMap::new(),
+            owner: String::new(),
         }
     }
 
@@ -239,7 +251,40 @@ impl<'m> Builder<'m> {
             Func::Atan2 => self.g.binary(Binary::Atan2, a[0], a[1]),
             Func::Min => self.g.binary(Binary::Min, a[0], a[1]),
             Func::Max => self.g.binary(Binary::Max, a[0], a[1]),
+            Func::Gap | Func::Engaged => {
+                let guard = self.g.sub(a[0], a[1]);
+                let mode = self.gap_mode(guard);
+                let on = if f == Func::Gap {
+                    guard
+                } else {
+                    self.g.constant(1.0)
+                };
+                let off = self.g.constant(0.0);
+                self.g.switch(mode, guard, on, off)
+            }
         })
+    }
+
+    /// The contact switch whose switching function is `guard` (d - c of a `gap`):
+    /// registered once, as the clearance bearing registers its own, so that the
+    /// simulation finds its roots and latches its mode.
+    fn gap_mode(&mut self, guard: NodeId) -> usize {
+        if let Some(&m) = self.gap_modes.get(&guard) {
+            return m;
+        }
+        let mode = self.switches.len();
+        let own = self.gap_modes.len();
+        let name = if own == 0 {
+            self.owner.clone()
+        } else {
+            format!("{}#{}", self.owner, own + 1)
+        };
+        self.switches.push(ContactSwitch {
+            bearing: name,
+            guard,
+        });
+        self.gap_modes.insert(guard, mode);
+        mode
     }
 
     /// A state-dependent leaf of an output expression.
@@ -252,6 +297,29 @@ impl<'m> Builder<'m> {
                 velocity,
             } => {
                 let value = self.body_coordinate(body, coord, axes, span)?;
+                if velocity {
+                    self.rate(value)
+                } else {
+                    value
+                }
+            }
+            Signal::Relative {
+                body,
+                anchor,
+                coord,
+                velocity,
+            } => {
+                let what = if self.owner.is_empty() {
+                    "a relative-motion signal".to_string()
+                } else {
+                    format!("element `{}`", self.owner)
+                };
+                let (d, rot) = super::bearing::relative_motion(self, body, anchor, &what, span)?;
+                let value = match coord {
+                    Coord::X => d[0],
+                    Coord::Y => d[1],
+                    Coord::Rot => rot,
+                };
                 if velocity {
                     self.rate(value)
                 } else {

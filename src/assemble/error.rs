@@ -26,6 +26,8 @@ pub enum AssembleErrorKind {
     FunctionArity,
     /// E0409: a frame's speed cannot be used where it is needed.
     FrameSpeed,
+    /// E0410: an element states a force on a DOF its body does not declare.
+    ElementMissingDof,
 }
 
 impl AssembleErrorKind {
@@ -41,6 +43,7 @@ impl AssembleErrorKind {
             Self::LoadMissingDof => "E0407",
             Self::FunctionArity => "E0408",
             Self::FrameSpeed => "E0409",
+            Self::ElementMissingDof => "E0410",
         }
     }
 }

@@ -18,6 +18,7 @@ mod mesh;
 mod output;
 mod rotating_frame;
 mod stop_times;
+mod user_element;
 
 pub use error::{AssembleError, AssembleErrorKind};
 
@@ -48,6 +49,18 @@ pub struct ContactSwitch {
     pub guard: NodeId,
 }
 
+/// What one element written in the language adds to the equations, for
+/// `gearc equations`.
+#[derive(Clone, Debug)]
+pub struct ElementTerms {
+    /// The instance's name.
+    pub name: String,
+    /// The element definition it instantiates.
+    pub definition: String,
+    /// Its generalised force on each coordinate it acts on: (coordinate, term).
+    pub terms: Vec<(usize, NodeId)>,
+}
+
 /// A named output expression.
 #[derive(Clone, Debug)]
 pub struct OutputExpr {
@@ -75,8 +88,11 @@ pub struct EquationSystem {
     pub aux_rates: Vec<NodeId>,
     /// Names of the auxiliary states.
     pub aux_names: Vec<String>,
-    /// Clearance switches; mode k of the simulation belongs to switch k.
+    /// Clearance switches (bearings', then elements' gaps); mode k of the simulation
+    /// belongs to switch k.
     pub switches: Vec<ContactSwitch>,
+    /// Each element instance's contributions, in the model's order.
+    pub elements: Vec<ElementTerms>,
     /// Output signals.
     pub outputs: Vec<OutputExpr>,
     /// Tables referenced by `Table` nodes (one per mesh).
@@ -113,6 +129,16 @@ pub fn assemble(m: &InstanceModel) -> Result<EquationSystem, AssembleError> {
     for load in &m.loads {
         load::contribute(&mut b, load)?;
     }
+    b.switches = switches;
+    let mut elements = Vec::with_capacity(m.elements.len());
+    for el in &m.elements {
+        elements.push(ElementTerms {
+            name: el.name.clone(),
+            definition: el.definition.clone(),
+            terms: user_element::contribute(&mut b, el)?,
+        });
+    }
+    let switches = std::mem::take(&mut b.switches);
     let outputs = output::assemble_outputs(&mut b)?;
     let forces = (0..b.n)
         .map(|i| {
@@ -133,6 +159,7 @@ pub fn assemble(m: &InstanceModel) -> Result<EquationSystem, AssembleError> {
         aux_rates,
         aux_names,
         switches,
+        elements,
         outputs,
         tables: m.meshes.iter().map(|mesh| mesh.stiffness.clone()).collect(),
         table_names: m

@@ -48,6 +48,15 @@ pub fn format_equations(sys: &EquationSystem, syntax: Syntax) -> String {
             )),
         }
     }
+    if syntax == Syntax::Plain {
+        for el in &sys.elements {
+            out.push_str(&format!("\nelement {} ({}):\n", el.name, el.definition));
+            for &(i, term) in &el.terms {
+                let rhs = render(&sys.graph, term, &names, syntax);
+                out.push_str(&format!("  Q[{}] += {rhs}\n", sys.coords[i].name));
+            }
+        }
+    }
     out
 }
 

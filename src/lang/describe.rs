@@ -3,6 +3,7 @@
 use super::elab::fmt_num;
 use crate::model::{
     Anchor, Axes, BinOp, Coord, Dofs, Expr, InstanceModel, LoadKind, MeshKind, Signal, SpeedFrom,
+    UserElement,
 };
 use std::fmt::Write;
 
@@ -82,6 +83,12 @@ pub fn describe(m: &InstanceModel) -> String {
                 m.bodies[j.a].name,
                 dofs(j.dofs)
             );
+        }
+    }
+    if !m.elements.is_empty() {
+        let _ = writeln!(s, "elements:");
+        for el in &m.elements {
+            describe_element(&mut s, m, el);
         }
     }
     let _ = writeln!(s, "meshes:");
@@ -202,8 +209,59 @@ fn expr(m: &InstanceModel, e: &Expr) -> String {
     }
 }
 
+/// One element instance: its ports and its physics.
+fn describe_element(s: &mut String, m: &InstanceModel, el: &UserElement) {
+    let ports: Vec<String> = el
+        .ports
+        .iter()
+        .map(|(p, a)| format!("{p} = {}", anchor_name(m, *a)))
+        .collect();
+    let _ = writeln!(s, "  {}: {}({})", el.name, el.definition, ports.join(", "));
+    if let Some(v) = &el.potential {
+        let _ = writeln!(s, "    potential = {} J", expr(m, v));
+    }
+    if let Some(d) = &el.dissipation {
+        let _ = writeln!(s, "    dissipation = {} W", expr(m, d));
+    }
+    for f in &el.forces {
+        let (c, unit) = match f.coord {
+            Coord::X => ("x", "N"),
+            Coord::Y => ("y", "N"),
+            Coord::Rot => ("rot", "N*m"),
+        };
+        let body = &m.bodies[f.body].name;
+        let _ = writeln!(s, "    force {c}({body}) = {} {unit}", expr(m, &f.value));
+    }
+}
+
+fn anchor_name(m: &InstanceModel, a: Anchor) -> String {
+    match a {
+        Anchor::Ground => "ground".to_string(),
+        Anchor::Frame(f) => m.frames[f].name.clone(),
+        Anchor::Body(o) => m.bodies[o].name.clone(),
+    }
+}
+
 fn signal(m: &InstanceModel, s: &Signal) -> String {
     match *s {
+        Signal::Relative {
+            body,
+            anchor,
+            coord,
+            velocity,
+        } => {
+            let c = match coord {
+                Coord::X => "x",
+                Coord::Y => "y",
+                Coord::Rot => "rot",
+            };
+            let v = if velocity { "v" } else { "" };
+            format!(
+                "rel_{v}{c}({}, {})",
+                m.bodies[body].name,
+                anchor_name(m, anchor)
+            )
+        }
         Signal::Coord {
             body,
             coord,

@@ -81,6 +81,9 @@ pub mod codes {
     pub const ASSEMBLY: &str = "E0312";
     /// Gears on one mate whose tip circles overlap.
     pub const TIPS_OVERLAP: &str = "E0313";
+    /// An element whose physics breaks a rule of elements (a velocity in a potential, a
+    /// `gap` outside an element, a statement elements do not take).
+    pub const ELEMENT: &str = "E0314";
     /// Warning: the file declares nothing.
     pub const EMPTY: &str = "W0001";
     /// Warning: a body with no bearing or joint.

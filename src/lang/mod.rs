@@ -93,6 +93,7 @@ pub fn load_str_with(
 /// `gearc` needs no source checkout.
 const STDLIB: &[(&str, &str)] = &[
     ("bearings.gear", include_str!("../../stdlib/bearings.gear")),
+    ("elements.gear", include_str!("../../stdlib/elements.gear")),
     ("gears.gear", include_str!("../../stdlib/gears.gear")),
     (
         "planetary.gear",

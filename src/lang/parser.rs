@@ -21,6 +21,8 @@ pub const MAX_CHAIN: usize = 1000;
 const KEYWORDS: &[&str] = &[
     "import",
     "model",
+    "element",
+    "port",
     "param",
     "frame",
     "body",
@@ -35,6 +37,10 @@ const KEYWORDS: &[&str] = &[
     "default",
     "simulation",
 ];
+
+/// Statement words of element bodies: the parser also resynchronises at them, but they
+/// stay usable as names elsewhere (`output force = ...`).
+const ELEMENT_WORDS: &[&str] = &["potential", "dissipation", "force"];
 
 /// A parse error, converted into a [`Diagnostic`].
 #[derive(Debug)]
@@ -373,7 +379,11 @@ impl<'a> P<'a> {
         loop {
             let t = Self::hs(i);
             let w = Self::peek_word(t);
-            if t.is_empty() || t.starts_with('}') || KEYWORDS.contains(&w) {
+            if t.is_empty()
+                || t.starts_with('}')
+                || KEYWORDS.contains(&w)
+                || ELEMENT_WORDS.contains(&w)
+            {
                 return t;
             }
             i = match t.find('\n') {
@@ -513,6 +523,26 @@ impl<'a> P<'a> {
                 let (j, body) = self.block(j, start)?;
                 (j, ItemKind::Model { name, doc, body })
             }
+            "element" => {
+                let (j, name) = self.ident(self.ws(after)?, "an element name")?;
+                let (j, doc) = self.opt_doc(j)?;
+                let (j, body) = self.block(j, start)?;
+                (j, ItemKind::Element { name, doc, body })
+            }
+            "port" => {
+                let (j, name) = self.ident(self.ws(after)?, "a port name")?;
+                let k = self.ws(j)?;
+                let (j, value) = match k.strip_prefix('=') {
+                    Some(k) => {
+                        let (k, e) = self.expr(k)?;
+                        (k, Some(e))
+                    }
+                    None => (j, None),
+                };
+                let (j, doc) = self.opt_doc(j)?;
+                (j, ItemKind::Port { name, value, doc })
+            }
+            "potential" | "dissipation" | "force" => self.physics(word, after)?,
             "param" => {
                 let (j, name) = self.ident(self.ws(after)?, "a parameter name")?;
                 let k = self.ws(j)?;
@@ -598,6 +628,34 @@ impl<'a> P<'a> {
                 kind,
                 name,
                 args,
+                doc,
+            },
+        ))
+    }
+
+    /// `potential = e`, `dissipation = e`, `force x(a) = e` (element bodies), after the
+    /// keyword.
+    fn physics(&mut self, word: &str, after: &'a str) -> Res<'a, ItemKind> {
+        let kind = match word {
+            "potential" => PhysicsKind::Potential,
+            "dissipation" => PhysicsKind::Dissipation,
+            _ => PhysicsKind::Force,
+        };
+        let (j, target) = if kind == PhysicsKind::Force {
+            let (j, t) = self.expr(after)?;
+            (j, Some(t))
+        } else {
+            (after, None)
+        };
+        let j = self.punct(j, '=', "`=`")?;
+        let (j, value) = self.expr(j)?;
+        let (j, doc) = self.opt_doc(j)?;
+        Ok((
+            j,
+            ItemKind::Physics {
+                kind,
+                target,
+                value,
                 doc,
             },
         ))

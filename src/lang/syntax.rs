@@ -95,6 +95,36 @@ pub enum ItemKind {
         /// Its statements.
         body: Vec<Item>,
     },
+    /// `element Name "doc" { port ... param ... potential = ... }`: a user-defined
+    /// element (docs/elements.md), instantiated with `part`.
+    Element {
+        /// Its name.
+        name: Ident,
+        /// Doc string.
+        doc: Option<String>,
+        /// Its statements: ports, parameters and physics.
+        body: Vec<Item>,
+    },
+    /// `port name [= default] "doc"` in an element: the body or frame it connects.
+    Port {
+        /// Its name.
+        name: Ident,
+        /// Default binding (`ground`), if any.
+        value: Option<Expr>,
+        /// Doc string.
+        doc: Option<String>,
+    },
+    /// `potential = e`, `dissipation = e` or `force x(a) = e` in an element.
+    Physics {
+        /// Which law.
+        kind: PhysicsKind,
+        /// For `force`: the coordinate it acts on (`x(a)`, `rot(b)`).
+        target: Option<Expr>,
+        /// The expression.
+        value: Expr,
+        /// Doc string.
+        doc: Option<String>,
+    },
     /// `param name = default "doc"`.
     Param {
         /// Its name.
@@ -164,6 +194,28 @@ pub enum ItemKind {
         /// Its settings.
         args: Vec<Arg>,
     },
+}
+
+/// The physics statements of an element.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PhysicsKind {
+    /// `potential = V`: potential energy (J) of the ports' coordinates and time.
+    Potential,
+    /// `dissipation = D`: Rayleigh dissipation function (W) of the velocities.
+    Dissipation,
+    /// `force x(a) = F`: a generalised force on one coordinate of a port.
+    Force,
+}
+
+impl PhysicsKind {
+    /// The keyword.
+    pub fn keyword(self) -> &'static str {
+        match self {
+            PhysicsKind::Potential => "potential",
+            PhysicsKind::Dissipation => "dissipation",
+            PhysicsKind::Force => "force",
+        }
+    }
 }
 
 /// One `path = value` setting of a case or of `--set`.

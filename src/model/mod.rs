@@ -59,6 +59,8 @@ pub struct InstanceModel {
     pub meshes: Vec<Mesh>,
     /// Applied torques and forces.
     pub loads: Vec<Load>,
+    /// Instances of elements written in the language (`element ... { potential = ... }`).
+    pub elements: Vec<UserElement>,
     /// Named output signals.
     pub outputs: Vec<Output>,
     /// Every parameter with its final value (after case and `--set` overrides).
@@ -255,6 +257,41 @@ pub struct Load {
     pub span: Span,
 }
 
+/// An instance of an element written in the language: its physics as expressions of its
+/// ports' coordinates ([`Signal::Coord`], [`Signal::Relative`]) and time, parameters
+/// already numbers. `assemble` derives its generalised forces by virtual work
+/// (docs/elements.md).
+#[derive(Clone, Debug, Serialize)]
+pub struct UserElement {
+    /// Full instance name (`coupling`, `isolator[2]`).
+    pub name: String,
+    /// The element definition it instantiates.
+    pub definition: String,
+    /// Each port's name and what it is bound to (a body, a frame or the ground).
+    pub ports: Vec<(String, Anchor)>,
+    /// Potential energy V(q, t) in J, if given: adds -dV/dq_i to coordinate i.
+    pub potential: Option<Expr>,
+    /// Rayleigh dissipation D(q, v, t) in W, if given: adds -dD/dv_i to coordinate i.
+    pub dissipation: Option<Expr>,
+    /// Generalised forces stated directly.
+    pub forces: Vec<ElementForce>,
+    /// Where it was instantiated.
+    pub span: Span,
+}
+
+/// A generalised force an element states on one coordinate of a body.
+#[derive(Clone, Debug, Serialize)]
+pub struct ElementForce {
+    /// The body.
+    pub body: BodyId,
+    /// The coordinate (a force in N for x, y; a torque in N m for rot).
+    pub coord: Coord,
+    /// Its value, an expression of the state and time.
+    pub value: Expr,
+    /// Where the `force` statement is.
+    pub span: Span,
+}
+
 /// A named output signal.
 #[derive(Clone, Debug, Serialize)]
 pub struct Output {
@@ -302,6 +339,20 @@ pub enum Signal {
         coord: Coord,
         /// Read in which axes (ignored for `Rot`).
         axes: Axes,
+        /// The velocity instead of the displacement.
+        velocity: bool,
+    },
+    /// A body's displacement relative to an anchor point, as a bearing sees it: x, y in
+    /// the anchor's axes (exact in the anchor's rotation, docs/equations.md), or the
+    /// rotation difference (`Rot`); its time derivative when `velocity`.
+    Relative {
+        /// The body.
+        body: BodyId,
+        /// What it moves against (the ground, a frame, or the point of another body under
+        /// its nominal centre).
+        anchor: Anchor,
+        /// Which component.
+        coord: Coord,
         /// The velocity instead of the displacement.
         velocity: bool,
     },
@@ -361,13 +412,18 @@ pub enum Func {
     Min,
     /// Maximum of two.
     Max,
+    /// `gap(d, c)` = max(0, d - c): an opening contact whose switching function d - c
+    /// becomes a root function (only in elements).
+    Gap,
+    /// `engaged(d, c)` = 1 while d > c, else 0: the same switch as `gap(d, c)`.
+    Engaged,
 }
 
 impl Func {
     /// Every built-in mathematical function with its name in the language and its number
     /// of arguments: the one table read by the elaborator (names, argument counts) and by
     /// `assemble` (argument counts).
-    pub const TABLE: [(Func, &'static str, usize); 10] = [
+    pub const TABLE: [(Func, &'static str, usize); 12] = [
         (Func::Sqrt, "sqrt", 1),
         (Func::Sin, "sin", 1),
         (Func::Cos, "cos", 1),
@@ -378,6 +434,8 @@ impl Func {
         (Func::Abs, "abs", 1),
         (Func::Min, "min", 2),
         (Func::Max, "max", 2),
+        (Func::Gap, "gap", 2),
+        (Func::Engaged, "engaged", 2),
     ];
 
     /// The function called `name` in the language, if any.

@@ -6,7 +6,7 @@ use super::{Allow, Elab, Fail, Ref, Scope, Value, MAX_RANGE, R};
 use crate::lang::diag::{codes, did_you_mean, Diagnostic};
 use crate::lang::syntax::{self as ast, CallArg};
 use crate::lang::units::Dim;
-use crate::model::{Axes, BinOp, Coord, Expr, Func, Signal, Span};
+use crate::model::{Anchor, Axes, BinOp, Coord, Expr, Func, Signal, Span};
 
 /// Built-ins that are not in [`Func::TABLE`]: `polar` and the constructors with their
 /// own argument rules.
@@ -33,6 +33,12 @@ const SIGNALS: &[&str] = &[
     "mesh_force",
     "mesh_deflection",
     "mesh_stiffness",
+    "rel_x",
+    "rel_y",
+    "rel_rot",
+    "rel_vx",
+    "rel_vy",
+    "rel_vrot",
 ];
 
 /// Every function name the language knows, in the order of the "did you mean" hints.
@@ -62,7 +68,8 @@ impl<'s> Elab<'s> {
             _ => {}
         }
         let func = Func::from_name(name);
-        let arity = func.map_or(if name == "polar" { 2 } else { 1 }, Func::arity);
+        let two = name == "polar" || name.starts_with("rel_");
+        let arity = func.map_or(if two { 2 } else { 1 }, Func::arity);
         if func.is_none() && !function_names().any(|n| n == name) {
             let mut d =
                 Diagnostic::error(codes::UNKNOWN_NAME, format!("unknown function `{name}`"))
@@ -81,8 +88,17 @@ impl<'s> Elab<'s> {
             );
         }
         match func {
+            Some(Func::Gap | Func::Engaged) if !self.in_element => self.fail(
+                Diagnostic::error(
+                    codes::ELEMENT,
+                    format!("`{name}(...)` is a contact of an element; it is allowed only in an `element` body"),
+                )
+                .at(&e.span, "outside an element")
+                .hint("write the contact in an `element` (docs/elements.md) and instantiate it with `part`"),
+            ),
             Some(func) => self.math(func, name, vals, e),
             None if name == "polar" => self.polar(&vals, e),
+            None if name.starts_with("rel_") => self.relative(name, &vals, e, allow),
             None => self.signal(name, &vals, e, allow),
         }
     }
@@ -192,6 +208,11 @@ impl<'s> Elab<'s> {
             "y" => Coord::Y,
             _ => Coord::Rot,
         };
+        if self.in_element {
+            if let Some(v) = self.port_signal(name, r, &span)? {
+                return Ok(v);
+            }
+        }
         let (sig, dim) = match (name, r) {
             (
                 "x" | "y" | "rot" | "vx" | "vy" | "vrot" | "fixed_x" | "fixed_y" | "fixed_vx"
@@ -287,6 +308,129 @@ impl<'s> Elab<'s> {
         Ok(Value::Num(Expr::Signal(sig), dim))
     }
 
+    /// In an element, a coordinate signal of a port bound to the ground or a frame: 0
+    /// (such a port does not move against its own axes). None for a body or a signal
+    /// elements do not read.
+    fn port_signal(&mut self, name: &str, r: Ref, span: &Span) -> R<Option<Value>> {
+        let coordinate = matches!(name, "x" | "y" | "rot" | "vx" | "vy" | "vrot");
+        if !coordinate {
+            return self.fail(
+                Diagnostic::error(
+                    codes::ELEMENT,
+                    format!("an element reads its ports' coordinates; `{name}` is not one"),
+                )
+                .at(span, "not a port coordinate")
+                .hint("use x, y, rot, vx, vy, vrot or rel_x, rel_y, rel_rot, rel_vx, rel_vy, rel_vrot"),
+            );
+        }
+        if !matches!(r, Ref::Ground | Ref::Frame(_)) {
+            return Ok(None);
+        }
+        let base = match name.trim_start_matches('v') {
+            "rot" => Dim::NONE,
+            _ => Dim::LENGTH,
+        };
+        let dim = if name.starts_with('v') {
+            base.over(Dim::TIME)
+        } else {
+            base
+        };
+        Ok(Some(Value::Num(Expr::Const(0.0), dim)))
+    }
+
+    /// `rel_x(a, b)` and the other relative-motion signals: `a`'s displacement against
+    /// the point of `b` under `a`'s nominal centre, in `b`'s axes, as a bearing between
+    /// them deflects (`b` a body, a frame or the ground).
+    fn relative(
+        &mut self,
+        name: &str,
+        vals: &[(Value, Span)],
+        e: &ast::Expr,
+        allow: Allow,
+    ) -> R<Value> {
+        if allow < Allow::State {
+            return self.fail(
+                Diagnostic::error(
+                    codes::NOT_CONSTANT,
+                    format!(
+                        "`{name}(...)` reads the simulated state; it is allowed only in `output` and elements"
+                    ),
+                )
+                .at(&e.span, "state-dependent"),
+            );
+        }
+        let mut refs = Vec::new();
+        for (v, span) in vals {
+            match v {
+                Value::Ref(r) => refs.push((*r, span.clone())),
+                Value::Poison => return Err(Fail),
+                other => {
+                    let found = other.describe();
+                    return self.fail(
+                        Diagnostic::error(
+                            codes::WRONG_KIND,
+                            format!(
+                                "`{name}` expects a body and what it moves against, found {found}"
+                            ),
+                        )
+                        .at(span, "not a body, frame or the ground"),
+                    );
+                }
+            }
+        }
+        let anchor = match refs[1].0 {
+            Ref::Ground => Anchor::Ground,
+            Ref::Frame(f) => Anchor::Frame(f),
+            Ref::Body(o) => Anchor::Body(o),
+            other => return self.not_port(name, other, &refs[1].1),
+        };
+        let velocity = name.starts_with("rel_v");
+        let c = name.trim_start_matches("rel_").trim_start_matches('v');
+        let (coord, base) = match c {
+            "x" => (Coord::X, Dim::LENGTH),
+            "y" => (Coord::Y, Dim::LENGTH),
+            _ => (Coord::Rot, Dim::NONE),
+        };
+        let dim = if velocity { base.over(Dim::TIME) } else { base };
+        let body = match refs[0].0 {
+            Ref::Body(b) => b,
+            // A ground or frame port moving against its anchor: no displacement.
+            Ref::Ground | Ref::Frame(_) if self.in_element => {
+                return Ok(Value::Num(Expr::Const(0.0), dim))
+            }
+            other => return self.not_port(name, other, &refs[0].1),
+        };
+        if anchor == Anchor::Body(body) {
+            return self.fail(
+                Diagnostic::error(
+                    codes::SELF_LINK,
+                    format!("`{name}` of a body against itself is always 0"),
+                )
+                .at(&e.span, "the same body twice"),
+            );
+        }
+        Ok(Value::Num(
+            Expr::Signal(Signal::Relative {
+                body,
+                anchor,
+                coord,
+                velocity,
+            }),
+            dim,
+        ))
+    }
+
+    fn not_port<T>(&mut self, name: &str, r: Ref, span: &Span) -> R<T> {
+        let found = Value::Ref(r).describe();
+        self.fail(
+            Diagnostic::error(
+                codes::WRONG_KIND,
+                format!("`{name}` expects a body, a frame or the ground, found {found}"),
+            )
+            .at(span, "not a body, frame or the ground"),
+        )
+    }
+
     pub(super) fn math(
         &mut self,
         func: Func,
@@ -334,7 +478,7 @@ impl<'s> Elab<'s> {
                 Dim::NONE
             }
             Func::Abs => dims[0],
-            Func::Atan2 | Func::Min | Func::Max => {
+            Func::Atan2 | Func::Min | Func::Max | Func::Gap | Func::Engaged => {
                 if dims[0] != dims[1] {
                     return self.fail(
                         Diagnostic::error(
@@ -348,7 +492,7 @@ impl<'s> Elab<'s> {
                         .at(&e.span, format!("{} and {}", dims[0], dims[1])),
                     );
                 }
-                if func == Func::Atan2 {
+                if func == Func::Atan2 || func == Func::Engaged {
                     Dim::NONE
                 } else {
                     dims[0].plus(dims[1])
@@ -369,6 +513,8 @@ impl<'s> Elab<'s> {
                     Func::Abs => c[0].abs(),
                     Func::Min => c[0].min(c[1]),
                     Func::Max => c[0].max(c[1]),
+                    Func::Gap => (c[0] - c[1]).max(0.0),
+                    Func::Engaged => f64::from(u8::from(c[0] > c[1])),
                 };
                 self.finite(v, &e.span)?;
                 Expr::Const(v)

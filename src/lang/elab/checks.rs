@@ -19,7 +19,12 @@ impl<'s> Elab<'s> {
                     .out
                     .joints
                     .iter()
-                    .any(|j| (j.a == i || j.b == i) && (j.dofs.x || j.dofs.y));
+                    .any(|j| (j.a == i || j.b == i) && (j.dofs.x || j.dofs.y))
+                || self.out.elements.iter().any(|el| {
+                    el.ports
+                        .iter()
+                        .any(|p| p.1 == crate::model::Anchor::Body(i))
+                });
             if !supported {
                 let d = Diagnostic::warning(
                     codes::UNSUPPORTED,

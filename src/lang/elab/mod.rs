@@ -15,6 +15,7 @@ mod builtins;
 mod checks;
 mod consistency;
 mod csv_input;
+mod element;
 mod eval;
 mod frame;
 mod joint;
@@ -154,6 +155,9 @@ pub(super) struct Elab<'s> {
     simulation_at: Option<Span>,
     loops: Vec<(String, f64)>,
     depth: usize,
+    /// Evaluating an element's physics: ports may be the ground or a frame, and `gap`
+    /// is allowed.
+    in_element: bool,
     /// Mesh stiffness tables computed by this elaboration (failures too, so that each
     /// is reported once).
     pe_cache: Vec<(PairSpec, Option<Table>)>,
@@ -176,6 +180,14 @@ pub(super) fn fmt_num(v: f64) -> String {
         let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
         let m = m.trim_end_matches('0').trim_end_matches('.');
         format!("{m}e{e}")
+    }
+}
+
+/// `model` or `element`: what a definition is, for messages.
+fn definition_kind(item: &Item) -> &'static str {
+    match item.kind {
+        ItemKind::Element { .. } => "element",
+        _ => "model",
     }
 }
 
@@ -205,6 +217,7 @@ impl<'s> Elab<'s> {
             simulation_at: None,
             loops: Vec::new(),
             depth: 0,
+            in_element: false,
             pe_cache: Vec::new(),
             stiffness,
         };
@@ -212,14 +225,18 @@ impl<'s> Elab<'s> {
         for (i, (_, file)) in files.iter().enumerate() {
             for item in &file.items {
                 match &item.kind {
-                    ItemKind::Model { name, .. } => {
+                    ItemKind::Model { name, .. } | ItemKind::Element { name, .. } => {
                         if let Some(prev) = e.models.get(&name.name) {
                             let line = prev.span.line;
                             let file = sources.files[prev.span.file].name.clone();
                             e.err(
                                 Diagnostic::error(
                                     codes::DUPLICATE,
-                                    format!("model `{}` is defined twice", name.name),
+                                    format!(
+                                        "{} `{}` is defined twice",
+                                        definition_kind(item),
+                                        name.name
+                                    ),
                                 )
                                 .at(&name.span, "second definition")
                                 .hint(format!("the first is at {file}:{line}")),
@@ -253,6 +270,7 @@ impl<'s> Elab<'s> {
             let what = match &it.kind {
                 ItemKind::Import { .. } => "`import`",
                 ItemKind::Model { .. } => "a `model` definition",
+                ItemKind::Element { .. } => "an `element` definition",
                 ItemKind::Case { .. } => "`case`",
                 ItemKind::Simulation { .. } => "`simulation`",
                 ItemKind::For { body, .. } => {

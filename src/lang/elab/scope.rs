@@ -14,7 +14,7 @@ const BUILTINS: &[&str] = &["ground", "pi", "time", "true", "false"];
 pub(super) fn prescan(items: &[Item], out: &mut HashMap<String, Span>) {
     for it in items {
         let name = match &it.kind {
-            ItemKind::Param { name, .. } => Some(name),
+            ItemKind::Param { name, .. } | ItemKind::Port { name, .. } => Some(name),
             ItemKind::Component { name, .. }
             | ItemKind::Part { name, .. }
             | ItemKind::Output { name, .. } => Some(&name.name),

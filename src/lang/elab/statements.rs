@@ -23,9 +23,25 @@ impl<'s> Elab<'s> {
     pub(super) fn item(&mut self, item: &'s Item, scope: &mut Scope, top: bool) -> R<()> {
         let misplaced = |what: &str| misplaced(what, &item.span);
         match &item.kind {
-            ItemKind::Import { .. } | ItemKind::Model { .. } | ItemKind::Case { .. } if top => {
+            ItemKind::Import { .. }
+            | ItemKind::Model { .. }
+            | ItemKind::Element { .. }
+            | ItemKind::Case { .. }
+                if top =>
+            {
                 Ok(())
             }
+            ItemKind::Element { .. } => self.fail(misplaced("an `element` definition")),
+            ItemKind::Port { .. } | ItemKind::Physics { .. } => self.fail(
+                Diagnostic::error(
+                    codes::MISPLACED,
+                    "`port`, `potential`, `dissipation` and `force` belong in an `element` body",
+                )
+                .at(&item.span, "not in an element")
+                .hint(
+                    "define `element Name { ... }` at the top level and instantiate it with `part`",
+                ),
+            ),
             ItemKind::Import { .. } => self.fail(misplaced("`import`")),
             ItemKind::Model { .. } => self.fail(misplaced("a `model` definition")),
             ItemKind::Case { .. } => self.fail(misplaced("`case`")),
@@ -149,8 +165,12 @@ impl<'s> Elab<'s> {
             self.bind(scope, key, index, Value::Poison, span);
             return self.fail(d);
         };
-        let ItemKind::Model { body, .. } = &def.kind else {
-            return Err(Fail);
+        let body = match &def.kind {
+            ItemKind::Model { body, .. } => body,
+            ItemKind::Element { .. } => {
+                return self.element_instance((key, index, full), def, model, args, span, scope)
+            }
+            _ => return Err(Fail),
         };
         if self.depth >= MAX_INSTANCE_DEPTH {
             return self.fail(
@@ -168,27 +188,7 @@ impl<'s> Elab<'s> {
             ..Scope::default()
         };
         prescan(body, &mut child.declared);
-        for a in args {
-            if child.mods.contains_key(&a.name.name) {
-                self.err(
-                    Diagnostic::error(
-                        codes::DUPLICATE,
-                        format!("`{}` is given twice", a.name.name),
-                    )
-                    .at(&a.name.span, "again here"),
-                );
-                continue;
-            }
-            if let Ok(v) = self.eval(&a.value, scope, Allow::Time) {
-                child
-                    .mods
-                    .insert(a.name.name.clone(), (v, a.name.span.clone()));
-            } else {
-                child
-                    .mods
-                    .insert(a.name.name.clone(), (Value::Poison, a.name.span.clone()));
-            }
-        }
+        self.modifications(args, scope, &mut child);
         let params: Vec<String> = body
             .iter()
             .filter_map(|i| match &i.kind {
@@ -202,21 +202,53 @@ impl<'s> Elab<'s> {
         self.items(body, &mut child, false);
         self.depth -= 1;
         self.loops = saved;
+        self.unused_modifications(&mut child, &model.name, &params);
+        self.instances.push((full, model.name.clone(), params));
+        self.bind(scope, key, index, Value::Instance(Rc::new(child)), span);
+        Ok(())
+    }
+
+    /// Evaluates a part's arguments where it is declared, into the child's modifications.
+    pub(super) fn modifications(&mut self, args: &[Arg], scope: &Scope, child: &mut Scope) {
+        for a in args {
+            if child.mods.contains_key(&a.name.name) {
+                self.err(
+                    Diagnostic::error(
+                        codes::DUPLICATE,
+                        format!("`{}` is given twice", a.name.name),
+                    )
+                    .at(&a.name.span, "again here"),
+                );
+                continue;
+            }
+            let v = self
+                .eval(&a.value, scope, Allow::Time)
+                .unwrap_or(Value::Poison);
+            child
+                .mods
+                .insert(a.name.name.clone(), (v, a.name.span.clone()));
+        }
+    }
+
+    /// Reports the arguments of a part that named no parameter of its model.
+    pub(super) fn unused_modifications(
+        &mut self,
+        child: &mut Scope,
+        model: &str,
+        params: &[String],
+    ) {
         let mut left: Vec<(String, Span)> = child.mods.drain().map(|(k, (_, s))| (k, s)).collect();
         left.sort_by_key(|(_, s)| s.start);
         for (k, s) in left {
             let mut d = Diagnostic::error(
                 codes::UNKNOWN_ATTRIBUTE,
-                format!("model `{}` has no parameter `{k}`", model.name),
+                format!("model `{model}` has no parameter `{k}`"),
             )
             .at(&s, "unknown parameter");
             d.hint = did_you_mean(&k, params.iter().map(String::as_str))
                 .or_else(|| Some(format!("its parameters are: {}", params.join(", "))));
             self.err(d);
         }
-        self.instances.push((full, model.name.clone(), params));
-        self.bind(scope, key, index, Value::Instance(Rc::new(child)), span);
-        Ok(())
     }
 
     pub(super) fn output(
