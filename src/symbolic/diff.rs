@@ -132,6 +132,15 @@ impl Differentiator {
                         let r = g.div(ab, b2);
                         g.sub(l, r)
                     }
+                    Binary::Pow if g.as_const(b).is_some() => {
+                        // A constant exponent (`(d / d0)^2.5`): b a^(b-1) da, finite at
+                        // a = 0 for b > 1, where the general form below is 0 * (0 / 0).
+                        let y = g.as_const(b).unwrap_or(1.0);
+                        let e = g.constant(y - 1.0);
+                        let p = g.binary(Binary::Pow, a, e);
+                        let f = g.scale(y, p);
+                        g.mul(f, da)
+                    }
                     Binary::Pow => {
                         // a^b (db ln a + b da / a)
                         let la = g.unary(Unary::Log, a);

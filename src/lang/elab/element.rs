@@ -76,7 +76,12 @@ impl<'s> Elab<'s> {
     /// One statement of an element body.
     fn element_item(&mut self, item: &'s Item, child: &mut Scope, el: &mut UserElement) -> R<()> {
         match &item.kind {
-            ItemKind::Param { name, value, doc } => self.param(name, value.as_ref(), doc, child),
+            ItemKind::Param { name, value, doc } => {
+                self.in_element = true;
+                let r = self.param(name, value.as_ref(), doc, child);
+                self.in_element = false;
+                r
+            }
             ItemKind::Port { name, value, doc } => {
                 self.param(name, value.as_ref(), doc, child)?;
                 let anchor = self.port_binding(name, child)?;

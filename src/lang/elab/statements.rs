@@ -105,7 +105,13 @@ impl<'s> Elab<'s> {
         };
         let (key, _, path) = self.decl(&decl, scope)?;
         self.known_paths.push(path.clone());
-        let default_v = default.map(|e| self.eval(e, scope, Allow::Time));
+        // In an element a parameter may name an expression of the ports' motion.
+        let allow = if self.in_element {
+            Allow::State
+        } else {
+            Allow::Time
+        };
+        let default_v = default.map(|e| self.eval(e, scope, allow));
         // A part argument: replaced by an override of the same path, if any.
         let modification = scope.mods.remove(&key);
         let expected = match (&default_v, &modification) {
