@@ -64,7 +64,7 @@ impl<'s> Elab<'s> {
             ok &= self.element_item(item, &mut child, &mut el).is_ok();
         }
         self.loops = saved;
-        self.unused_modifications(&mut child, &model.name, &params);
+        self.unused_modifications(&mut child, &format!("element `{}`", model.name), &params);
         self.instances.push((full, model.name.clone(), params));
         self.bind(scope, key, index, Value::Instance(Rc::new(child)), span);
         if ok {
@@ -83,10 +83,19 @@ impl<'s> Elab<'s> {
                 r
             }
             ItemKind::Port { name, value, doc } => {
+                let given_at = child.mods.get(&name.name).map(|m| m.1.clone());
                 self.param(name, value.as_ref(), doc, child)?;
-                let anchor = self.port_binding(name, child)?;
-                el.ports.push((name.name.clone(), anchor));
-                Ok(())
+                match self.port_binding(name, given_at.as_ref(), child) {
+                    Ok(anchor) => {
+                        el.ports.push((name.name.clone(), anchor));
+                        Ok(())
+                    }
+                    Err(f) => {
+                        // Later uses of the port fail silently.
+                        self.bind(child, name.name.clone(), None, Value::Poison, &name.span);
+                        Err(f)
+                    }
+                }
             }
             ItemKind::Physics {
                 kind,
@@ -111,7 +120,12 @@ impl<'s> Elab<'s> {
     }
 
     /// What a port was bound to: a body, a frame or the ground.
-    fn port_binding(&mut self, name: &ast::Ident, child: &Scope) -> R<Anchor> {
+    fn port_binding(
+        &mut self,
+        name: &ast::Ident,
+        given_at: Option<&Span>,
+        child: &Scope,
+    ) -> R<Anchor> {
         let v = match child.slots.get(&name.name) {
             Some(Slot::One(v, _)) => v.clone(),
             _ => Value::Poison,
@@ -131,7 +145,10 @@ impl<'s> Elab<'s> {
                             child.prefix, name.name
                         ),
                     )
-                    .at(&name.span, "this port")
+                    .at(
+                        given_at.unwrap_or(&name.span),
+                        "not a body, frame or the ground",
+                    )
                     .hint(format!(
                         "bind it where the element is instantiated: `{} = some_body`",
                         name.name

@@ -208,7 +208,7 @@ impl<'s> Elab<'s> {
         self.items(body, &mut child, false);
         self.depth -= 1;
         self.loops = saved;
-        self.unused_modifications(&mut child, &model.name, &params);
+        self.unused_modifications(&mut child, &format!("model `{}`", model.name), &params);
         self.instances.push((full, model.name.clone(), params));
         self.bind(scope, key, index, Value::Instance(Rc::new(child)), span);
         Ok(())
@@ -236,11 +236,12 @@ impl<'s> Elab<'s> {
         }
     }
 
-    /// Reports the arguments of a part that named no parameter of its model.
+    /// Reports the arguments of a part that named no parameter of its model (`what`:
+    /// "model `M`" or "element `E`").
     pub(super) fn unused_modifications(
         &mut self,
         child: &mut Scope,
-        model: &str,
+        what: &str,
         params: &[String],
     ) {
         let mut left: Vec<(String, Span)> = child.mods.drain().map(|(k, (_, s))| (k, s)).collect();
@@ -248,7 +249,7 @@ impl<'s> Elab<'s> {
         for (k, s) in left {
             let mut d = Diagnostic::error(
                 codes::UNKNOWN_ATTRIBUTE,
-                format!("model `{model}` has no parameter `{k}`"),
+                format!("{what} has no parameter `{k}`"),
             )
             .at(&s, "unknown parameter");
             d.hint = did_you_mean(&k, params.iter().map(String::as_str))
