@@ -16,19 +16,22 @@ pub struct EquationsArgs {
     latex: bool,
 }
 
+/// The printed name of state entry `i`: a coordinate, its velocity (`sun.x'`), or an
+/// auxiliary state after [q, v] (the angle of a frame with a time-varying speed).
+fn state_name(sys: &EquationSystem, i: usize) -> String {
+    let n = sys.n();
+    if i < n {
+        sys.coords[i].name.clone()
+    } else if i < 2 * n {
+        format!("{}'", sys.coords[i - n].name)
+    } else {
+        sys.aux_names[i - 2 * n].clone()
+    }
+}
+
 /// Formats every equation of a system.
 pub fn format_equations(sys: &EquationSystem, syntax: Syntax) -> String {
-    let n = sys.n();
-    let coord = |i: usize| {
-        if i < n {
-            sys.coords[i].name.clone()
-        } else if i < 2 * n {
-            format!("{}'", sys.coords[i - n].name)
-        } else {
-            // Auxiliary states after [q, v]: angles of frames with time-varying speeds.
-            sys.aux_names[i - 2 * n].clone()
-        }
-    };
+    let coord = |i: usize| state_name(sys, i);
     let table = |i: usize| sys.table_names[i].clone();
     let mode = |i: usize| format!("contact({})", sys.switches[i].bearing);
     let names = Names {
@@ -48,13 +51,26 @@ pub fn format_equations(sys: &EquationSystem, syntax: Syntax) -> String {
             )),
         }
     }
-    if syntax == Syntax::Plain {
-        for el in &sys.elements {
-            out.push_str(&format!("\nelement {} ({}):\n", el.name, el.definition));
-            for &(i, term) in &el.terms {
-                let rhs = render(&sys.graph, term, &names, syntax);
-                out.push_str(&format!("  Q[{}] += {rhs}\n", sys.coords[i].name));
-            }
+    out
+}
+
+/// Formats what each element written in the language adds to the equations, by
+/// instance name: one `Q[coordinate] += term` line per coordinate it acts on.
+pub fn format_element_terms(sys: &EquationSystem, syntax: Syntax) -> String {
+    let coord = |i: usize| state_name(sys, i);
+    let table = |i: usize| sys.table_names[i].clone();
+    let mode = |i: usize| format!("contact({})", sys.switches[i].bearing);
+    let names = Names {
+        var: &coord,
+        table: &table,
+        mode: &mode,
+    };
+    let mut out = String::new();
+    for el in &sys.elements {
+        out.push_str(&format!("\nelement {} ({}):\n", el.name, el.definition));
+        for &(i, term) in &el.terms {
+            let rhs = render(&sys.graph, term, &names, syntax);
+            out.push_str(&format!("  Q[{}] += {rhs}\n", sys.coords[i].name));
         }
     }
     out
@@ -76,7 +92,9 @@ pub fn run(a: &EquationsArgs) -> Outcome {
             } else {
                 Syntax::Plain
             };
-            super::emit_then(&format_equations(&p.system, syntax), Outcome::Success)
+            let text =
+                format_equations(&p.system, syntax) + &format_element_terms(&p.system, syntax);
+            super::emit_then(&text, Outcome::Success)
         }
         Err(e) => {
             eprint!("{e}");

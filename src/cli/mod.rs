@@ -4,7 +4,7 @@
 mod check;
 mod cluster;
 mod equations;
-pub use equations::format_equations;
+pub use equations::{format_element_terms, format_equations};
 mod modes;
 mod quantity;
 mod regress;

@@ -41,6 +41,11 @@ const SIGNALS: &[&str] = &[
     "rel_vrot",
 ];
 
+/// Whether a value is a constant number (a `gap` of constants needs no switch).
+fn is_constant(v: &Value) -> bool {
+    matches!(v, Value::Num(Expr::Const(_), _))
+}
+
 /// Every function name the language knows, in the order of the "did you mean" hints.
 fn function_names() -> impl Iterator<Item = &'static str> {
     Func::TABLE
@@ -88,14 +93,18 @@ impl<'s> Elab<'s> {
             );
         }
         match func {
-            Some(Func::Gap | Func::Engaged) if !self.in_element => self.fail(
+            Some(Func::Gap | Func::Engaged)
+                if !self.in_element && vals.iter().any(|v| !is_constant(&v.0)) =>
+            {
+                self.fail(
                 Diagnostic::error(
                     codes::ELEMENT,
                     format!("`{name}(...)` is a contact of an element; it is allowed only in an `element` body"),
                 )
                 .at(&e.span, "outside an element")
                 .hint("write the contact in an `element` (docs/elements.md) and instantiate it with `part`"),
-            ),
+                )
+            }
             Some(func) => self.math(func, name, vals, e),
             None if name == "polar" => self.polar(&vals, e),
             None if name.starts_with("rel_") => self.relative(name, &vals, e, allow),
