@@ -341,3 +341,24 @@ fn housing_on_isolators_bounces_and_rocks_at_the_closed_form_frequencies() {
         assert!((g - w).abs() < 1e-9 * w, "{g} vs {w}");
     }
 }
+
+#[test]
+fn table_spring_deflects_where_the_tabulated_force_balances_the_load() {
+    let (d, f) = ([-1e-3, 0.0, 1e-3, 2e-3], [-100.0, 0.0, 100.0, 500.0]);
+    for load in [-50.0, 60.0, 300.0, 700.0] {
+        let src = format!(
+            "import \"elements.gear\"\n\
+             body m(mass = 1 kg, dofs = [x])\n\
+             part s = TableSpring(a = m, deflections = [{}, {}, {}, {}] m, forces = [{}, {}, {}, {}] N)\n\
+             part w = Force(target = m, force_x = {load} N)\n",
+            d[0], d[1], d[2], d[3], f[0], f[1], f[2], f[3]
+        );
+        let (q, _) = equilibrium(&src);
+        // Invert the piecewise-linear table (extended linearly past its ends).
+        let seg = (0..3).find(|&i| load <= f[i + 1]).unwrap_or(2);
+        let exact = d[seg] + (load - f[seg]) * (d[seg + 1] - d[seg]) / (f[seg + 1] - f[seg]);
+        let x = coord(&q, "m.x");
+        println!("F = {load} N: deflection {x:e} m, table {exact:e} m");
+        assert!((x - exact).abs() < 1e-9 * exact.abs(), "{x} vs {exact}");
+    }
+}

@@ -10,7 +10,14 @@ use crate::model::{Anchor, Axes, BinOp, Coord, Expr, Func, Signal, Span};
 
 /// Built-ins that are not in [`Func::TABLE`]: `polar` and the constructors with their
 /// own argument rules.
-const SPECIAL: &[&str] = &["polar", "sum", "table", "csv", "potential_energy"];
+const SPECIAL: &[&str] = &[
+    "polar",
+    "sum",
+    "table",
+    "table_integral",
+    "csv",
+    "potential_energy",
+];
 
 /// The state signals, allowed only in `output`; each takes one component.
 const SIGNALS: &[&str] = &[
@@ -69,6 +76,9 @@ impl<'s> Elab<'s> {
         let name = f.name.as_str();
         match name {
             "sum" => return self.sum(args, e, scope, allow),
+            "table" | "table_integral" if matches!(args.first(), Some(CallArg::Pos(_))) => {
+                return self.coordinate_table(name == "table_integral", args, e, scope, allow)
+            }
             "table" | "csv" | "potential_energy" => return self.table_call(name, args, e, scope),
             _ => {}
         }

@@ -4,12 +4,13 @@
 //! numbers, its physics expressions of the ports' coordinates with their units checked
 //! (a potential is an energy, a dissipation a power, a force N or N m).
 
+use super::eval::fold;
 use super::scope::prescan;
 use super::{Allow, Elab, Ref, Scope, Slot, Value, R};
 use crate::lang::diag::{codes, Diagnostic};
 use crate::lang::syntax::{self as ast, Arg, ExprKind, Item, ItemKind, PhysicsKind};
 use crate::lang::units::Dim;
-use crate::model::{Anchor, Coord, ElementForce, Expr, Signal, Span, UserElement};
+use crate::model::{Anchor, BinOp, Coord, ElementForce, Expr, Func, Signal, Span, UserElement};
 use std::rc::Rc;
 
 /// Energy, J = N m.
@@ -310,6 +311,152 @@ impl<'s> Elab<'s> {
             );
         }
         Ok((body, coord))
+    }
+}
+
+impl<'s> Elab<'s> {
+    /// `table(u, x = [...], y = [...])` in an element: the piecewise-linear function of
+    /// `u` through the points (x_i, y_i), extended linearly past both ends, written as
+    /// y_0 + s_0 (u - x_0) + sum_i (s_i - s_(i-1)) gap(u, x_i) so that each breakpoint is
+    /// a contact switch whose crossing the integrator locates (docs/elements.md). With
+    /// `integral` (`table_integral`), its integral from x_0: y_0 (u - x_0) +
+    /// s_0 (u - x_0)^2 / 2 + sum_i (s_i - s_(i-1)) gap(u, x_i)^2 / 2, a potential whose
+    /// force is the table.
+    pub(super) fn coordinate_table(
+        &mut self,
+        integral: bool,
+        args: &[ast::CallArg],
+        e: &ast::Expr,
+        scope: &Scope,
+        allow: Allow,
+    ) -> R<Value> {
+        let usage = "write `table(u, x = [...], y = [...])`";
+        let [ast::CallArg::Pos(arg), ast::CallArg::Named(xa), ast::CallArg::Named(ya)] = args
+        else {
+            return self.fail(
+                Diagnostic::error(
+                    codes::WRONG_KIND,
+                    "a table of a coordinate takes `u, x = [...], y = [...]`",
+                )
+                .at(&e.span, usage),
+            );
+        };
+        if xa.name.name != "x" || ya.name.name != "y" {
+            return self.fail(
+                Diagnostic::error(
+                    codes::UNKNOWN_ATTRIBUTE,
+                    "a table of a coordinate takes `x` then `y`",
+                )
+                .at(&xa.name.span, usage),
+            );
+        }
+        if !self.in_element {
+            return self.fail(
+                Diagnostic::error(
+                    codes::ELEMENT,
+                    "a table of a coordinate is allowed only in an `element` body",
+                )
+                .at(&e.span, "outside an element")
+                .hint("tables of time take named arguments only: `table(period = 1, x = [...], y = [...])`"),
+            );
+        }
+        let Value::Num(u, du) = self.eval(arg, scope, allow)? else {
+            return self.fail(
+                Diagnostic::error(codes::WRONG_KIND, "the argument of a table is a number")
+                    .at(&arg.span, "not a number"),
+            );
+        };
+        let (xs, dx) = self.constant_list(&xa.value, scope)?;
+        let (ys, dy) = self.constant_list(&ya.value, scope)?;
+        if dx != du {
+            return self.fail(
+                Diagnostic::error(
+                    codes::UNIT_MISMATCH,
+                    format!(
+                        "the table's x are {}, its argument {}",
+                        dx.describe(),
+                        du.describe()
+                    ),
+                )
+                .at(&xa.value.span, format!("in {dx}, expected {du}")),
+            );
+        }
+        let sorted = xs.windows(2).all(|w| w[0] < w[1]);
+        if xs.len() < 2 || xs.len() != ys.len() || !sorted {
+            return self.fail(
+                Diagnostic::error(
+                    codes::TABLE,
+                    "a table of a coordinate needs at least two points, as many y as x, and strictly increasing x",
+                )
+                .at(&e.span, "bad table"),
+            );
+        }
+        let slope = |i: usize| (ys[i + 1] - ys[i]) / (xs[i + 1] - xs[i]);
+        // A ramp r of the kink at x_i (or of the start): r in the table, r^2 / 2 in its
+        // integral.
+        let ramp = |r: Expr| {
+            if integral {
+                fold(
+                    BinOp::Mul,
+                    Expr::Const(0.5),
+                    fold(BinOp::Pow, r, Expr::Const(2.0)),
+                )
+            } else {
+                r
+            }
+        };
+        let from_start = fold(BinOp::Sub, u.clone(), Expr::Const(xs[0]));
+        let level = if integral {
+            fold(BinOp::Mul, Expr::Const(ys[0]), from_start.clone())
+        } else {
+            Expr::Const(ys[0])
+        };
+        let mut f = fold(
+            BinOp::Add,
+            level,
+            fold(BinOp::Mul, Expr::Const(slope(0)), ramp(from_start)),
+        );
+        for i in 1..xs.len() - 1 {
+            let kink = slope(i) - slope(i - 1);
+            if kink == 0.0 {
+                continue;
+            }
+            let g = Expr::Call(Func::Gap, vec![u.clone(), Expr::Const(xs[i])]);
+            f = fold(BinOp::Add, f, fold(BinOp::Mul, Expr::Const(kink), ramp(g)));
+        }
+        let dim = if integral { dy.times(dx) } else { dy };
+        Ok(Value::Num(f, dim))
+    }
+
+    /// A list of constant numbers of one dimension (a table's x or y).
+    fn constant_list(&mut self, e: &ast::Expr, scope: &Scope) -> R<(Vec<f64>, Dim)> {
+        let v = self.eval(e, scope, Allow::Const)?;
+        let Value::List(items) = v else {
+            return self.fail(
+                Diagnostic::error(codes::WRONG_KIND, "expected a list of numbers")
+                    .at(&e.span, "not a list"),
+            );
+        };
+        let mut out = Vec::new();
+        let mut dim = None;
+        for it in items {
+            match it {
+                Value::Num(Expr::Const(x), d) if dim.is_none_or(|k| k == d) => {
+                    dim = Some(d);
+                    out.push(x);
+                }
+                _ => {
+                    return self.fail(
+                        Diagnostic::error(
+                            codes::TABLE,
+                            "a table's points are constant numbers of one unit",
+                        )
+                        .at(&e.span, "here"),
+                    )
+                }
+            }
+        }
+        Ok((out, dim.unwrap_or(Dim::NONE)))
     }
 }
 
