@@ -416,12 +416,12 @@ impl<'s> Elab<'s> {
             level,
             fold(BinOp::Mul, Expr::Const(slope(0)), ramp(from_start)),
         );
-        for i in 1..xs.len() - 1 {
+        for (i, &at) in xs.iter().enumerate().take(xs.len() - 1).skip(1) {
             let kink = slope(i) - slope(i - 1);
             if kink == 0.0 {
                 continue;
             }
-            let g = Expr::Call(Func::Gap, vec![u.clone(), Expr::Const(xs[i])]);
+            let g = Expr::Call(Func::Gap, vec![u.clone(), Expr::Const(at)]);
             f = fold(BinOp::Add, f, fold(BinOp::Mul, Expr::Const(kink), ramp(g)));
         }
         let dim = if integral { dy.times(dx) } else { dy };
