@@ -81,6 +81,9 @@ pub mod codes {
     pub const ASSEMBLY: &str = "E0312";
     /// Gears on one mate whose tip circles overlap.
     pub const TIPS_OVERLAP: &str = "E0313";
+    /// An element whose physics breaks a rule of elements (a velocity in a potential, a
+    /// `gap` outside an element, a statement elements do not take).
+    pub const ELEMENT: &str = "E0314";
     /// Loops and sums running more iterations in all than an elaboration may.
     pub const TOO_MUCH_WORK: &str = "E0320";
     /// Warning: the file declares nothing.

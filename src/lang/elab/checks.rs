@@ -19,6 +19,13 @@ impl<'s> Elab<'s> {
             held[j.a] = true;
             held[j.b] = true;
         }
+        for el in &self.out.elements {
+            for p in &el.ports {
+                if let crate::model::Anchor::Body(b) = p.1 {
+                    held[b] = true;
+                }
+            }
+        }
         for (i, b) in self.out.bodies.iter().enumerate() {
             let supported = !(b.dofs.x || b.dofs.y) || held[i];
             if !supported {
