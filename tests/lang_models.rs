@@ -42,7 +42,8 @@ fn every_model_example_and_stdlib_file_loads() {
     assert!(count >= 9, "{count} files");
 }
 
-/// Options replacing the potential-energy tables by constants (the stub cannot compute them).
+/// The thesis model with constant mesh stiffnesses in place of its potential-energy
+/// tables, so these tests read the model's structure without computing tables.
 fn uofa(case: Option<&str>, extra: &[(&str, &str)]) -> gearc::model::InstanceModel {
     let mut sets: Vec<(String, String)> = vec![
         ("sun_mesh_stiffness".into(), "1.5e9 N/m".into()),
@@ -140,8 +141,11 @@ fn uofa_structure_and_kinematics() {
             .as_const()
             .unwrap()
     };
+    let param = |p: &str| m.parameters.iter().find(|x| x.path == p).unwrap().value;
+    // Ring fixed: the carrier's torque balances the sun's times (Z_s + Z_r) / Z_s.
+    let ratio = (param("sun_teeth") + param("ring_teeth")) / param("sun_teeth");
     assert!(
-        (torque("output") + torque("input") * 100.0 / 19.0).abs() < 1e-9,
+        (torque("output") + torque("input") * ratio).abs() < 1e-9,
         "torques balance"
     );
     let names: Vec<&str> = m.outputs.iter().map(|o| o.name.as_str()).collect();
