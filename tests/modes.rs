@@ -84,19 +84,19 @@ fn multiplets(a: &ModalAnalysis) -> Vec<(ModeType, usize, f64)> {
 }
 
 #[test]
-#[ignore = "open: since the assembler's planet spacing and collision checks (E0312, E0313) the N = 5 variant is refused (tip circles collide); the teeth --set here does not yet take effect"]
 fn planetary_stages_have_the_lin_parker_structure() {
     let mut planet_freqs: Vec<Vec<f64>> = Vec::new();
     for n in [3, 4, 5, 6] {
-        // Equal spacing needs (Z_sun + Z_ring) / N whole: 19 + 81 for N = 4, 5; 20 + 82
-        // for N = 3, 6 (same planets, Z_ring = Z_sun + 2 Z_planet).
-        let (zs, zr) = if n % 3 == 0 {
-            ("20", "82")
-        } else {
-            ("19", "81")
-        };
+        // The thesis stage with smaller planets, so that six fit without their tip
+        // circles touching: sun 40, planets 20, ring 80; (40 + 80) / N is whole for
+        // N = 3 to 6, so the planets are equally spaced in every variant.
         let n_text = n.to_string();
-        let opts = sets(&[("planets", &n_text), ("sun_teeth", zs), ("ring_teeth", zr)]);
+        let opts = sets(&[
+            ("planets", &n_text),
+            ("sun_teeth", "40"),
+            ("planet_teeth", "20"),
+            ("ring_teeth", "80"),
+        ]);
         let a = analyse(&thesis(), &opts);
         assert_eq!(a.modes.len(), 3 * (n + 3));
         let groups = multiplets(&a);
@@ -110,9 +110,7 @@ fn planetary_stages_have_the_lin_parker_structure() {
         } else {
             assert_eq!(planet.len(), 3, "N = {n}: {groups:?}");
             assert!(planet.iter().all(|g| g.1 == n - 3), "N = {n}: {groups:?}");
-            if zs == "25" {
-                planet_freqs.push(planet.iter().map(|g| g.2).collect());
-            }
+            planet_freqs.push(planet.iter().map(|g| g.2).collect());
         }
         for g in &groups {
             match g.0 {

@@ -153,8 +153,9 @@ fn floquet_exponent_matches_the_growth_of_a_direct_simulation() {
     );
 }
 
+/// The thesis stage floats in rotation (no torque resists a rigid turn of the train):
+/// that pair is taken out by the symmetry, and every other solution decays.
 #[test]
-#[ignore = "open: the rigid rotation is not deflated along the quasi-static orbit and shows a spurious exponent of 0.29 1/s; see docs/modes.md, Known limitations"]
 fn thesis_model_has_no_growing_solution() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/uofa_stage2.gear");
     let lm = prepare(&path, &LoadOptions::default()).unwrap();
@@ -167,4 +168,15 @@ fn thesis_model_has_no_growing_solution() {
     );
     assert!(f.stable(), "max exponent {} 1/s", f.max_exponent_per_s);
     assert!(f.exponents.iter().all(|&e| e <= f.tolerance_per_s));
+    // One rigid shape: its angle (multiplier 1) and its rate.
+    assert_eq!(f.rigid, 2);
+    assert_eq!(f.multipliers.len(), 42);
+    // Every elastic mode decays at least as fast as its damping at mean stiffness
+    // allows to resolve: nothing within 1e-6 of |mu| = 1 besides the rigid pair.
+    for m in &f.multipliers[..f.multipliers.len() - f.rigid] {
+        assert!(m[0].hypot(m[1]) < 1e-6, "{m:?}");
+    }
+    // Left in, the rigid pair shows the quasi-static orbit's error (reported, not used).
+    let u = f.undeflated_max_exponent_per_s.unwrap();
+    assert!(u > f.max_exponent_per_s, "{u}");
 }

@@ -10,6 +10,7 @@ mod quantity;
 mod regress;
 mod simulate;
 mod stability;
+mod stability_chart;
 mod stiffness;
 mod sweep;
 

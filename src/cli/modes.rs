@@ -29,6 +29,9 @@ pub struct ModesArgs {
     /// Points of the Campbell diagram.
     #[arg(long, default_value_t = 31)]
     campbell_points: usize,
+    /// Mode-shape figures of the lowest N elastic modes, in `<out>/shapes` (0: none).
+    #[arg(long, value_name = "N", default_value_t = 12)]
+    shapes: usize,
 }
 
 /// Parses `FROM:TO[rpm|rad/s]` into input speeds in rad/s.
@@ -279,6 +282,13 @@ pub fn run(a: &ModesArgs) -> Outcome {
     if let Err(e) = written {
         eprintln!("error: {e}");
         failed = true;
+    }
+    if a.shapes > 0 {
+        let shapes = dir.join("shapes");
+        if let Err(e) = crate::linear::shapes::plot_mode_shapes(&shapes, &lm, &analysis, a.shapes) {
+            eprintln!("error: {e}");
+            failed = true;
+        }
     }
     if a.json {
         if let Err(o) = super::emit(&format!("{}\n", modes_json(&lin, &analysis))) {

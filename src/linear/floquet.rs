@@ -7,12 +7,15 @@
 //! straddle a table jump, so jumps are exact; a step over which A does not change is
 //! exact at any length. Magnus is exact for constant A whatever its frequencies, which
 //! a gear train's 10 kHz modes over a 100 ms mesh period need; the step count is
-//! doubled until the exponents stop changing. Zero-stiffness modes whose shape every
-//! A(t) leaves at rest (a rigid rotation) have multiplier exactly 1; they are taken out
-//! of the spectrum before the verdict and reported as rigid.
+//! doubled until the exponents stop changing. A shape without stiffness at every instant
+//! (a rigid rotation of the train: an exact symmetry) has multiplier exactly 1; its
+//! subspace is taken out of the spectrum at the start of the period before the verdict
+//! and reported as rigid. Taking it out matters: along the quasi-static orbit the shape
+//! turns with the displaced bodies, and the small coupling this leaves in Phi would
+//! otherwise split the rigid Jordan block into a spurious pair 1 +- sqrt(eps T).
 
 use super::linearise::{force_jacobian_blocks, LinearSystem};
-use super::modes::{eigenvalues, undamped, ZERO_TOLERANCE};
+use super::modes::{eigenvalues, undamped};
 use super::period::Period;
 use crate::compile::CompiledModel;
 use nalgebra::DMatrix;
@@ -25,24 +28,31 @@ const INITIAL_STEPS: usize = 256;
 /// Converged when the sorted exponents change by less than this times 1/T, absolute,
 /// between two passes (a multiplier modulus to ~1e-7).
 const CONVERGENCE: f64 = 1e-7;
-/// Relative residual ||K(t) r|| / (||K(t)|| ||r||) below which a zero-stiffness shape
-/// r counts as rigid at every t: rounding level, so a slightly negative stiffness
-/// (a growing rigid rotation) is analysed, not taken out.
-const RIGID_RESIDUAL: f64 = 1e-12;
+/// Singular value of M^-1/2 K M^-1/2, relative to its largest, at or below which a
+/// direction counts as free of stiffness: rounding level of a static state found by
+/// Newton, so a slightly negative stiffness (a growing rigid rotation) is analysed, not
+/// taken out.
+const RIGID_NULL: f64 = 1e-9;
 
 /// The result of a Floquet analysis.
 #[derive(Clone, Debug)]
 pub struct Floquet {
     /// The period used.
     pub period: Period,
-    /// The multipliers [re, im], largest modulus first; rigid ones (exactly 1) last.
+    /// The multipliers [re, im], largest modulus first; those of the rigid modes last
+    /// (exactly 1 for a rotation, exp(-gamma T) for its rate under damping gamma).
     pub multipliers: Vec<[f64; 2]>,
-    /// How many of them belong to rigid modes (2 per rigid mode).
+    /// How many of them belong to rigid modes (2 per rigid shape: its angle and rate).
     pub rigid: usize,
     /// ln |mu| / T of every non-rigid multiplier, 1/s, largest first.
     pub exponents: Vec<f64>,
     /// The largest non-rigid exponent, 1/s.
     pub max_exponent_per_s: f64,
+    /// With rigid modes: the largest exponent of the whole monodromy matrix, before they
+    /// are taken out, 1/s. Along the quasi-static orbit the rigid Jordan block is split
+    /// into a pair 1 +- sqrt(eps T); this is the size of that error, not used in the
+    /// verdict.
+    pub undeflated_max_exponent_per_s: Option<f64>,
     /// Exponents within this of 0 are neutral (numerical resolution), 1/s.
     pub tolerance_per_s: f64,
     /// Shape of the fastest-growing solution: sqrt(m_i) |q_i| per coordinate, largest 1.
@@ -135,23 +145,26 @@ impl StateMatrix<'_> {
     }
 }
 
-/// Phi(T) with `steps` Magnus steps per period, never straddling a breakpoint.
+/// Phi(t0 + T, t0) with `steps` Magnus steps per period, never straddling a breakpoint
+/// (`breakpoints` in [0, T), repeated with period T).
 fn monodromy(
     a: &mut StateMatrix<'_>,
+    t0: f64,
     period: f64,
     breakpoints: &[f64],
     steps: usize,
 ) -> DMatrix<f64> {
     let dim = 2 * a.lin.n();
     let mut phi = DMatrix::<f64>::identity(dim, dim);
-    let mut edges = vec![0.0];
-    edges.extend(
-        breakpoints
-            .iter()
-            .copied()
-            .filter(|&b| b > 0.0 && b < period),
-    );
-    edges.push(period);
+    let mut edges = vec![t0];
+    let mut inner: Vec<f64> = breakpoints
+        .iter()
+        .flat_map(|&b| [b, b + period])
+        .filter(|&b| b > t0 && b < t0 + period)
+        .collect();
+    inner.sort_by(f64::total_cmp);
+    edges.extend(inner);
+    edges.push(t0 + period);
     let h_target = period / steps as f64;
     let c = 3f64.sqrt() / 6.0;
     for w in edges.windows(2) {
@@ -178,56 +191,137 @@ fn monodromy(
     phi
 }
 
-/// Orthonormal basis (columns) of the state-space subspace spanned by [r; 0] and
-/// [0; r] for the rigid shapes r that every sampled A(t) leaves rigid.
-fn rigid_subspace(a: &mut StateMatrix<'_>, period: f64) -> Option<DMatrix<f64>> {
-    let lin = a.lin;
-    let n = lin.n();
-    let (values, shapes) = undamped(lin);
-    let top = values.iter().fold(0.0_f64, |x, v| x.max(v.abs()));
-    let samples: Vec<(DMatrix<f64>, DMatrix<f64>)> = (0..8)
-        .map(|k| a.blocks(period * (k as f64 + 0.37) / 8.0))
-        .collect();
-    let mut cols: Vec<Vec<f64>> = Vec::new();
-    for (i, &v) in values.iter().enumerate() {
-        if v.abs() > ZERO_TOLERANCE * top {
-            continue;
-        }
-        let r = shapes.column(i).into_owned();
-        let rigid = samples.iter().all(|(k, d)| {
-            let scale = (k.amax() + d.amax()) * r.amax() * n as f64;
-            (k * &r).amax().max((d * &r).amax()) <= RIGID_RESIDUAL * scale
-        });
-        if rigid {
-            let mut q = vec![0.0; 2 * n];
-            q[..n].copy_from_slice(r.as_slice());
-            let mut v = vec![0.0; 2 * n];
-            v[n..].copy_from_slice(r.as_slice());
-            cols.push(q);
-            cols.push(v);
+/// The start of the monodromy: the middle of the longest interval between table jumps,
+/// so the rigid shapes taken there are those of one side of no jump.
+fn start_time(period: f64, breakpoints: &[f64]) -> f64 {
+    let mut b: Vec<f64> = breakpoints.iter().map(|t| t.rem_euclid(period)).collect();
+    if b.is_empty() {
+        return 0.0;
+    }
+    b.sort_by(f64::total_cmp);
+    b.push(b[0] + period);
+    let (mut best, mut at) = (-1.0, 0.0);
+    for w in b.windows(2) {
+        if w[1] - w[0] > best {
+            best = w[1] - w[0];
+            at = 0.5 * (w[0] + w[1]);
         }
     }
-    if cols.is_empty() {
-        return None;
-    }
-    let m = DMatrix::from_fn(2 * n, cols.len(), |i, j| cols[j][i]);
-    Some(m.qr().q())
+    at
 }
 
-/// The spectrum of `phi` on the complement of the invariant subspace `rigid`
-/// (orthonormal columns), or of all of `phi` without one.
-fn deflated_multipliers(phi: &DMatrix<f64>, rigid: Option<&DMatrix<f64>>) -> Vec<[f64; 2]> {
-    let Some(r) = rigid else {
-        return eigenvalues(phi);
-    };
-    let dim = phi.nrows();
-    let mut basis = r.clone().resize_horizontally(r.ncols() + dim, 0.0);
-    for i in 0..dim {
-        basis[(i, r.ncols() + i)] = 1.0;
+/// The rigid modes of a periodic system: shapes r with no stiffness at every sampled
+/// instant of its quasi-static orbit (a rotation the whole train may make freely).
+struct Rigid {
+    /// Orthonormal basis (columns) of the deflated state-space subspace: [r; 0] and
+    /// [d; r] for every shape (a rate with the steady deflection d it causes).
+    basis: DMatrix<f64>,
+    /// The multipliers of the deflated subspace, from the symmetry: 1 per shape (a
+    /// constant rotation) and the eigenvalues of exp(-Gamma T) for the rates, decaying
+    /// under the damping that acts on the rigid motion, Gamma = (R^T M R)^-1 R^T D R.
+    multipliers: Vec<[f64; 2]>,
+}
+
+/// Finds the rigid shapes at `t0`: the null space of M^-1/2 K(t0) M^-1/2 at the
+/// quasi-static state (singular values at rounding level), kept only when the same
+/// number of such directions exists at 8 instants over the period. Along the
+/// quasi-static orbit the shape turns with the state (a rotation moves with the
+/// displaced bodies), so one fixed shape is not rigid at every instant; the symmetry
+/// that makes it rigid is exact, and its subspace is deflated at `t0` as invariant.
+fn rigid_subspace(a: &mut StateMatrix<'_>, t0: f64, period: f64) -> Option<Rigid> {
+    let lin = a.lin;
+    let n = lin.n();
+    let inv_sqrt: Vec<f64> = (0..n).map(|i| 1.0 / lin.mass[(i, i)].sqrt()).collect();
+    let mut shapes: Option<DMatrix<f64>> = None;
+    let mut damping = DMatrix::zeros(n, n);
+    let mut stiffness = DMatrix::zeros(n, n);
+    for k in 0..8 {
+        let t = t0 + period * k as f64 / 8.0;
+        let (kq, d) = a.blocks(t);
+        let ks = DMatrix::from_fn(n, n, |i, j| kq[(i, j)] * inv_sqrt[i] * inv_sqrt[j]);
+        let svd = ks.svd(false, true);
+        let top = svd.singular_values.max();
+        let v_t = svd.v_t.as_ref()?;
+        let null: Vec<usize> = (0..n)
+            .filter(|&i| svd.singular_values[i] <= RIGID_NULL * top)
+            .collect();
+        if k == 0 {
+            if null.is_empty() {
+                return None;
+            }
+            // r = M^-1/2 u for the orthonormal null vectors u of the scaled matrix.
+            shapes = Some(DMatrix::from_fn(n, null.len(), |i, j| {
+                v_t[(null[j], i)] * inv_sqrt[i]
+            }));
+            damping = d;
+            stiffness = kq;
+        } else if Some(null.len()) != shapes.as_ref().map(|s| s.ncols()) {
+            return None;
+        }
     }
-    let q = basis.qr().q();
-    let rest = q.columns(r.ncols(), dim - r.ncols()).into_owned();
-    eigenvalues(&(rest.transpose() * phi * &rest))
+    let r = shapes?;
+    let nr = r.ncols();
+    // The rates' decay under the damping acting on the rigid motion,
+    // Gamma = (R^T M R)^-1 R^T D R (D = C + G; the skew part does no work, R^T G R = 0
+    // for one shape).
+    let rmr = r.transpose() * &lin.mass * &r;
+    let gamma = rmr.try_inverse()? * (r.transpose() * &damping * &r);
+    // A rigid rate is not free of elastic motion: Coriolis and damping forces D r of a
+    // steady rate deflect the train by d, K d = -(D r - M r Gamma). The invariant
+    // subspace is spanned by [r; 0] and [d; r], not [0; r]: leaving out d would leave
+    // the steady deflection in the spectrum as a spurious multiplier.
+    let rhs = -(&damping * &r - &lin.mass * &r * &gamma);
+    // Least-norm solution in mass-scaled coordinates, so metres and radians compare.
+    let scaled = DMatrix::from_fn(n, n, |i, j| stiffness[(i, j)] * inv_sqrt[i] * inv_sqrt[j]);
+    let svd = scaled.svd(true, true);
+    let cut = RIGID_NULL * svd.singular_values.max();
+    let scaled_rhs = DMatrix::from_fn(n, nr, |i, j| rhs[(i, j)] * inv_sqrt[i]);
+    let z = svd.solve(&scaled_rhs, cut).ok()?;
+    let deflection = DMatrix::from_fn(n, nr, |i, j| z[(i, j)] * inv_sqrt[i]);
+    let mut cols: Vec<Vec<f64>> = Vec::new();
+    for j in 0..nr {
+        let mut q = vec![0.0; 2 * n];
+        q[..n].copy_from_slice(r.column(j).as_slice());
+        cols.push(q);
+        let mut v = vec![0.0; 2 * n];
+        v[..n].copy_from_slice(deflection.column(j).as_slice());
+        v[n..].copy_from_slice(r.column(j).as_slice());
+        cols.push(v);
+    }
+    let mut multipliers = vec![[1.0, 0.0]; nr];
+    multipliers.extend(eigenvalues(&(gamma * (-period)).exp()));
+    let m = DMatrix::from_fn(2 * n, cols.len(), |i, j| cols[j][i]);
+    Some(Rigid {
+        basis: m.qr().q(),
+        multipliers,
+    })
+}
+
+/// The spectrum of `phi` without the multipliers of the rigid subspace (orthonormal
+/// columns of `rigid`), or all of it without one. The rigid multipliers are those of
+/// `phi` nearest the eigenvalues of its compression onto the subspace (the quasi-static
+/// orbit leaves the subspace only nearly invariant, so this names them; the rest stay
+/// exact eigenvalues of `phi`, never those of a projection, which would mix a trace of
+/// the rigid pair into them).
+fn deflated_multipliers(phi: &DMatrix<f64>, rigid: Option<&DMatrix<f64>>) -> Vec<[f64; 2]> {
+    let mut all = eigenvalues(phi);
+    let Some(r) = rigid else {
+        return all;
+    };
+    for z in eigenvalues(&(r.transpose() * phi * r)) {
+        let nearest = all
+            .iter()
+            .enumerate()
+            .min_by(|(_, a), (_, b)| {
+                let d = |w: &[f64; 2]| (w[0] - z[0]).hypot(w[1] - z[1]);
+                d(a).total_cmp(&d(b))
+            })
+            .map(|(i, _)| i);
+        if let Some(i) = nearest {
+            all.swap_remove(i);
+        }
+    }
+    all
 }
 
 fn sorted_exponents(mults: &[[f64; 2]], period: f64) -> Vec<f64> {
@@ -255,15 +349,17 @@ pub fn floquet(
         forces: vec![0.0; model.n + model.aux],
         last: lin.equilibrium.clone(),
     };
-    let rigid = rigid_subspace(&mut a, t);
+    let t0 = start_time(t, breakpoints);
+    let rigid = rigid_subspace(&mut a, t0, t);
+    let basis = rigid.as_ref().map(|r| &r.basis);
     let mut steps = INITIAL_STEPS;
-    let mut phi = monodromy(&mut a, t, breakpoints, steps);
-    let mut mults = deflated_multipliers(&phi, rigid.as_ref());
+    let mut phi = monodromy(&mut a, t0, t, breakpoints, steps);
+    let mut mults = deflated_multipliers(&phi, basis);
     let mut change = f64::INFINITY;
     for _ in 0..MAX_REFINEMENTS {
         steps *= 2;
-        let finer = monodromy(&mut a, t, breakpoints, steps);
-        let finer_mults = deflated_multipliers(&finer, rigid.as_ref());
+        let finer = monodromy(&mut a, t0, t, breakpoints, steps);
+        let finer_mults = deflated_multipliers(&finer, basis);
         change = sorted_exponents(&mults, t)
             .iter()
             .zip(sorted_exponents(&finer_mults, t))
@@ -281,16 +377,21 @@ pub fn floquet(
     mults.sort_by(|x, y| y[0].hypot(y[1]).total_cmp(&x[0].hypot(x[1])));
     let exponents = sorted_exponents(&mults, t);
     let max_exponent_per_s = exponents.first().copied().unwrap_or(f64::NEG_INFINITY);
-    let n_rigid = rigid.as_ref().map_or(0, |r| r.ncols());
+    let undeflated_max_exponent_per_s = rigid
+        .as_ref()
+        .and_then(|_| sorted_exponents(&eigenvalues(&phi), t).first().copied());
+    let rigid_multipliers = rigid.map_or_else(Vec::new, |r| r.multipliers);
+    let n_rigid = rigid_multipliers.len();
     let (growth_shape, dominant_frequency_hz) = fastest_growing(&phi, &mults, lin, t);
     let mut multipliers = mults;
-    multipliers.extend(std::iter::repeat_n([1.0, 0.0], n_rigid));
+    multipliers.extend(rigid_multipliers);
     Ok(Floquet {
         period: period.clone(),
         multipliers,
         rigid: n_rigid,
         exponents,
         max_exponent_per_s,
+        undeflated_max_exponent_per_s,
         tolerance_per_s: (10.0 * change).max(CONVERGENCE / t),
         growth_shape,
         dominant_frequency_hz,

@@ -1,7 +1,8 @@
 //! Linear analysis of any model: linearisation about the static equilibrium
 //! (`linearise`), natural modes with their Lin & Parker types and strain energy per
 //! element (`modes`, `classify`, `energy`), and Floquet stability of the periodic
-//! system over one mesh-stiffness period (`period`, `floquet`); the statics `gearc check`
+//! system over one mesh-stiffness period (`period`, `floquet`); mode-shape figures
+//! (`shapes`); the statics `gearc check`
 //! reports (`statics`: mesh forces, floating and divergent modes). See docs/modes.md.
 
 pub mod campbell;
@@ -12,6 +13,7 @@ pub mod linearise;
 pub mod modes;
 pub mod period;
 pub mod prepare;
+pub mod shapes;
 pub mod statics;
 
 pub use classify::ModeType;

@@ -8,6 +8,9 @@
 //! plots render the same on machines without system fonts.
 
 mod data;
+mod linear;
+
+pub use linear::{plot_mode_shape, plot_stability_map, ShapeBody, StabilityMap};
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
