@@ -11,10 +11,12 @@
 //!   Case 8; the runs are interleaved, the median of `reps` is reported with x_signal's
 //!   indicators.
 //! - `work-precision [--t-end S] [--case 1,8] [--crack 0.5,0] [--set NAME=VALUE]...
-//!   [--ref-rtol R] [--min-rtol E]`: for every case and crack level (default Case 1 at
+//!   [--ref-rtol R] [--min-rtol E] [--max-rtol E0] [--restart cold,keep-step,keep-history]`:
+//!   for every case and crack level (default Case 1 at
 //!   50 %, 1 s; `--set` overrides a parameter in every run), indicator errors
-//!   against a tight reference (default rtol 1e-10) for rtol 1e-3 ... 1e-E (default
-//!   E = 9; atol = 1e-3 rtol everywhere), with steps, wall time and contact events. The
+//!   against a tight reference (default rtol 1e-10, cold restarts at the jumps) for
+//!   rtol 1e-E0 ... 1e-E (default 1e-3 ... 1e-9; atol = 1e-3 rtol everywhere) and each
+//!   restart strategy at the table jumps (default cold), with steps, wall time and contact events. The
 //!   indicators: RMS, kurtosis and f_m amplitude of x_signal and y_signal, the peak of
 //!   x_signal, mean and peak of the sun's displacement, mean planet-bearing deflection;
 //!   and the pointwise error of x_signal (RMS of the difference over the RMS of the
@@ -23,6 +25,9 @@
 //!   dense, structured-dense and structured-sparse solvers for 3, 4, 6, 8, 12, 16, 32
 //!   planets in one stage and 1, 2, 3, 4, 8 chained stages (model files generated), with
 //!   the density of the structured pattern and the automatic choice.
+//! - `compile-scaling [--planets 50,100,200,400] [--reps 3]`: compile time per stage
+//!   (lang, assemble, Jacobian, tapes, native code) of one generated planetary stage with
+//!   each number of planets, with the graph and tape sizes; median of `reps`.
 //! - `export [--t-end S] [--out FILE]`: the thesis model's parameters, tables, initial
 //!   state and breakpoints as JSON, for the SciPy peer (`benches/peers/`).
 //!
@@ -35,7 +40,7 @@ use gearc::compile::{Backend, CompiledModel};
 use gearc::lang::LoadOptions;
 use gearc::model::InstanceModel;
 use gearc::signal::{amplitude_at, Indicators};
-use gearc::simulate::{simulate, LinearSolver, SimOptions, SimResult};
+use gearc::simulate::{simulate, JumpRestart, LinearSolver, SimOptions, SimResult};
 use gearc::solver::{SparsityPattern, StructuredStorage};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -502,6 +507,16 @@ fn bench_work_precision(args: &[String]) {
         .collect();
     let ref_rtol: f64 = arg(args, "--ref-rtol", 1e-10);
     let min_exp: i32 = arg(args, "--min-rtol", 9);
+    let max_exp: i32 = arg(args, "--max-rtol", 3);
+    let restarts: Vec<JumpRestart> = list_arg(args, "--restart", "cold")
+        .iter()
+        .map(|r| match r.as_str() {
+            "cold" => JumpRestart::Cold,
+            "keep-step" => JumpRestart::KeepStep,
+            "keep-history" => JumpRestart::KeepHistory,
+            _ => panic!("--restart: cold, keep-step or keep-history, not `{r}`"),
+        })
+        .collect();
     let sets: Vec<(String, String)> = args
         .iter()
         .zip(args.iter().skip(1))
@@ -520,8 +535,11 @@ fn bench_work_precision(args: &[String]) {
             let mut load = vec![("crack".to_string(), format!("{crack}"))];
             load.extend(sets.iter().cloned());
             let p = prepare_with(Path::new(THESIS), case, load, t_end);
-            let opts = |rtol: f64| sim_opts(t_end, rtol, 1e-3 * rtol, LinearSolver::Structured);
-            let reference = run(&p, &opts(ref_rtol));
+            let opts = |rtol: f64, jump_restart| SimOptions {
+                jump_restart,
+                ..sim_opts(t_end, rtol, 1e-3 * rtol, LinearSolver::Structured)
+            };
+            let reference = run(&p, &opts(ref_rtol, JumpRestart::Cold));
             let ri = wp_indicators(&reference, rate, p.fm);
             println!(
                 "\nCase {case}, crack {:.0} %{set_text}, t_end = {t_end} s; reference: rtol {ref_rtol:e}, atol {:e}, {} steps, {:.2} s, {} contact events, {} chatter releases",
@@ -539,13 +557,15 @@ fn bench_work_precision(args: &[String]) {
                 .collect();
             println!("reference values: {}", values.join(", "));
             println!(
-                "| rtol | atol | steps | wall (s) | contact events | chatter releases | {} | largest | x_signal pointwise |",
+                "| restart | rtol | atol | steps | wall (s) | contact events | chatter releases | {} | largest | x_signal pointwise |",
                 WP_INDICATORS.join(" | ")
             );
-            println!("|{}", "---|".repeat(8 + WP_INDICATORS.len()));
-            for e in 3..=min_exp {
+            println!("|{}", "---|".repeat(9 + WP_INDICATORS.len()));
+            for (e, restart) in (max_exp..=min_exp)
+                .flat_map(|e| restarts.iter().map(move |r| (e, *r)))
+            {
                 let rtol = 10f64.powi(-e);
-                let r = run(&p, &opts(rtol));
+                let r = run(&p, &opts(rtol, restart));
                 let errs: Vec<f64> = wp_indicators(&r, rate, p.fm)
                     .iter()
                     .zip(ri)
@@ -557,7 +577,7 @@ fn bench_work_precision(args: &[String]) {
                         .fold((0, 0.0), |a, (k, &v)| if v > a.1 { (k, v) } else { a });
                 let cells: Vec<String> = errs.iter().map(|v| format!("{v:.1e}")).collect();
                 println!(
-                    "| 1e-{e} | 1e-{} | {} | {:.2} | {} | {} | {} | {largest:.1e} ({}) | {:.1e} |",
+                    "| {restart:?} | 1e-{e} | 1e-{} | {} | {:.2} | {} | {} | {} | {largest:.1e} ({}) | {:.1e} |",
                     e + 3,
                     r.stats.solver.steps,
                     r.stats.wall_time,
@@ -686,6 +706,77 @@ fn bench_scaling(args: &[String]) {
     }
 }
 
+// ------------------------------------------------------------------ compile scaling
+
+/// One planetary stage with `planets` planets whose geometry holds for every count used
+/// here: 2583 + 2617 teeth is a multiple of 400 (equal spacing assembles) and the planet
+/// circle is wide enough for 400 planets' tip circles.
+fn wide_stage_model(planets: usize) -> String {
+    format!(
+        "// Generated by benches/perf.rs (compile-scaling).\nimport \"planetary.gear\"\n\
+         import \"gears.gear\"\npart k = SquareWaveStiffness()\n\
+         part s1 = PlanetaryStage(sun_teeth = 2583, planet_teeth = 17, ring_teeth = 2617, \
+         planets = {planets}, module = 3.175 mm, sun_speed = 20 rad/s, sun_mass = 0.7 kg, \
+         planet_mass = 1.822 kg, ring_mass = 5.982 kg, carrier_mass = 3 kg, \
+         carrier_disc_radius = 100 mm, sun_mesh_stiffness = k.k, ring_mesh_stiffness = k.k)\n\
+         load input(body = s1.sun, torque = 100 N*m)\n\
+         load output(body = s1.carrier, torque = -100 N*m * s1.ratio)\n\
+         output x = s1.x_signal\n"
+    )
+}
+
+fn bench_compile_scaling(args: &[String]) {
+    let reps: usize = arg(args, "--reps", 3);
+    let list = list_arg(args, "--planets", "50,100,200,400");
+    let dir = std::env::temp_dir().join("gearc-compile-scaling");
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    println!(
+        "| planets | coordinates | graph nodes | tape instructions | lang (ms) | assemble (ms) \
+         | Jacobian (ms) | tapes (ms) | native code (ms) | total (ms) | total per coordinate (ms) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    for planets in list {
+        let planets: usize = planets.parse().expect("--planets takes numbers");
+        let path = dir.join(format!("stage_{planets}.gear"));
+        std::fs::write(&path, wide_stage_model(planets)).expect("write model");
+        let mut rows: Vec<[f64; 6]> = Vec::new();
+        let mut sizes = (0, 0, 0);
+        for _ in 0..reps {
+            let t0 = Instant::now();
+            let l = gearc::lang::load(&path, &LoadOptions::default())
+                .unwrap_or_else(|e| panic!("{}: {e:?}", path.display()));
+            let t1 = Instant::now();
+            let sys = gearc::assemble::assemble(&l.model).expect("assembles");
+            let t2 = Instant::now();
+            let (c, times) = CompiledModel::timed(sys, Backend::Native);
+            let t3 = Instant::now();
+            sizes = (c.n, times.graph_nodes, times.instructions);
+            rows.push([
+                (t1 - t0).as_secs_f64(),
+                (t2 - t1).as_secs_f64(),
+                times.jacobian,
+                times.tapes,
+                times.native,
+                (t3 - t0).as_secs_f64(),
+            ]);
+        }
+        let med = |k: usize| 1e3 * median(rows.iter().map(|r| r[k]).collect());
+        println!(
+            "| {planets} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} |",
+            sizes.0,
+            sizes.1,
+            sizes.2,
+            med(0),
+            med(1),
+            med(2),
+            med(3),
+            med(4),
+            med(5),
+            med(5) / sizes.0 as f64,
+        );
+    }
+}
+
 // ------------------------------------------------------------------ export
 
 fn bench_export(args: &[String]) {
@@ -751,9 +842,10 @@ fn main() {
         "thesis" => bench_thesis(&args),
         "work-precision" => bench_work_precision(&args),
         "scaling" => bench_scaling(&args),
+        "compile-scaling" => bench_compile_scaling(&args),
         "export" => bench_export(&args),
         _ => eprintln!(
-            "usage: cargo bench --bench perf -- compile | evals | thesis | work-precision | scaling | export"
+            "usage: cargo bench --bench perf -- compile | evals | thesis | work-precision | scaling | compile-scaling | export"
         ),
     }
 }

@@ -83,6 +83,9 @@ pub struct EquationSystem {
     /// Generalised force on each coordinate (including rotating-frame terms), so that
     /// `inertia * q_i'' = force_i`.
     pub forces: Vec<NodeId>,
+    /// The terms each force is the sum of, in the order they were added (`forces[i]` is
+    /// `Graph::sum(&force_terms[i])`), so the Jacobian can be taken term by term.
+    pub force_terms: Vec<Vec<NodeId>>,
     /// Auxiliary states after [q, v]: angles of frames with a time-varying speed, with
     /// their rates (the frames' speeds) and the frames' names.
     pub aux_rates: Vec<NodeId>,
@@ -140,12 +143,8 @@ pub fn assemble(m: &InstanceModel) -> Result<EquationSystem, AssembleError> {
     }
     let switches = std::mem::take(&mut b.switches);
     let outputs = output::assemble_outputs(&mut b)?;
-    let forces = (0..b.n)
-        .map(|i| {
-            let terms = std::mem::take(&mut b.forces[i]);
-            b.g.sum(&terms)
-        })
-        .collect();
+    let force_terms: Vec<Vec<NodeId>> = std::mem::take(&mut b.forces);
+    let forces = force_terms.iter().map(|terms| b.g.sum(terms)).collect();
     let aux_rates = b.aux.iter().map(|a| a.2).collect();
     let aux_names = b
         .aux
@@ -156,6 +155,7 @@ pub fn assemble(m: &InstanceModel) -> Result<EquationSystem, AssembleError> {
         graph: b.g,
         coords: b.layout.coords,
         forces,
+        force_terms,
         aux_rates,
         aux_names,
         switches,

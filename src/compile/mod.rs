@@ -4,7 +4,8 @@
 
 use crate::assemble::EquationSystem;
 use crate::model::Table;
-use crate::symbolic::{Differentiator, Graph, NativeTape, NodeId, Tape, Wrt};
+use crate::symbolic::{Differentiator, Graph, NativeTape, NodeId, Tape};
+use std::time::Instant;
 
 /// How a compiled model evaluates its expressions.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -27,12 +28,17 @@ struct Kernel {
 }
 
 impl Kernel {
-    fn new(g: &Graph, roots: &[NodeId], backend: Backend) -> Self {
+    fn new(g: &Graph, roots: &[NodeId], backend: Backend, times: &mut CompileTimes) -> Self {
+        let start = Instant::now();
         let tape = Tape::compile(g, roots);
+        let taped = Instant::now();
         let native = match backend {
             Backend::Native => NativeTape::compile(&tape).ok(),
             Backend::Interpreter => None,
         };
+        times.tapes += (taped - start).as_secs_f64();
+        times.native += taped.elapsed().as_secs_f64();
+        times.instructions += tape.len();
         Self { tape, native }
     }
 
@@ -58,6 +64,23 @@ impl Kernel {
             None => self.tape.eval(t, y, modes, tables, regs, out),
         }
     }
+}
+
+/// Where the time of [`CompiledModel::timed`] went (seconds), and the sizes that set it.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CompileTimes {
+    /// Symbolic Jacobian: dependence sets, differentiation, sparsity pattern.
+    pub jacobian: f64,
+    /// Register tapes of the four kernels (RHS, Jacobian, roots, outputs).
+    pub tapes: f64,
+    /// Native code generation for the four tapes (0 with the interpreter backend).
+    pub native: f64,
+    /// Nodes of the expression graph after differentiation.
+    pub graph_nodes: usize,
+    /// Derivatives (node, variable) the Jacobian took.
+    pub derivatives: usize,
+    /// Instructions of the four tapes together.
+    pub instructions: usize,
 }
 
 /// A compiled model: evaluates the generalised forces Q(t, y) and their Jacobian, and
@@ -118,17 +141,23 @@ impl CompiledModel {
     }
 
     /// As [`CompiledModel::new`], evaluating with the given backend.
-    pub fn with_backend(mut sys: EquationSystem, backend: Backend) -> Self {
+    pub fn with_backend(sys: EquationSystem, backend: Backend) -> Self {
+        Self::timed(sys, backend).0
+    }
+
+    /// As [`CompiledModel::with_backend`], also returning how long each stage took (for
+    /// the compile-time benchmarks).
+    pub fn timed(mut sys: EquationSystem, backend: Backend) -> (Self, CompileTimes) {
+        let start = Instant::now();
         let n = sys.n();
         let mut d = Differentiator::new();
         let mut entries: Vec<NodeId> = Vec::new();
         let mut pattern = Vec::new();
         let mut own_velocity = vec![false; n];
         for (i, own) in own_velocity.iter_mut().enumerate() {
-            let f = sys.forces[i];
-            let vars = d.vars(&sys.graph, f);
-            for j in vars {
-                let dj = d.diff(&mut sys.graph, f, Wrt::Var(j));
+            let (sum, gradient) = d.sum_gradient(&mut sys.graph, &sys.force_terms[i]);
+            assert_eq!(sum, sys.forces[i], "force {i} is the sum of its terms");
+            for (j, dj) in gradient {
                 if sys.graph.as_const(dj) == Some(0.0) {
                     continue;
                 }
@@ -139,15 +168,19 @@ impl CompiledModel {
                 pattern.push((i, j as usize));
             }
         }
+        let mut times = CompileTimes {
+            jacobian: start.elapsed().as_secs_f64(),
+            graph_nodes: sys.graph.len(),
+            derivatives: d.derivatives(),
+            ..CompileTimes::default()
+        };
         let g = &sys.graph;
         let mut rhs_nodes = sys.forces.clone();
         rhs_nodes.extend(&sys.aux_rates);
-        let rhs = Kernel::new(g, &rhs_nodes, backend);
-        let jac = Kernel::new(g, &entries, backend);
         let guards: Vec<NodeId> = sys.switches.iter().map(|s| s.guard).collect();
-        let roots = Kernel::new(g, &guards, backend);
         let out_nodes: Vec<NodeId> = sys.outputs.iter().map(|o| o.node).collect();
-        let outs = Kernel::new(g, &out_nodes, backend);
+        let [rhs, jac, roots, outs] = [&rhs_nodes, &entries, &guards, &out_nodes]
+            .map(|roots| Kernel::new(g, roots, backend, &mut times));
         let mean_tables = sys
             .tables
             .iter()
@@ -158,7 +191,7 @@ impl CompiledModel {
             })
             .collect();
         let inertia: Vec<f64> = sys.coords.iter().map(|c| c.inertia).collect();
-        Self {
+        let model = Self {
             n,
             aux: sys.aux_rates.len(),
             coord_names: sys.coords.iter().map(|c| c.name.clone()).collect(),
@@ -181,7 +214,8 @@ impl CompiledModel {
             jac_pattern: pattern,
             roots,
             outs,
-        }
+        };
+        (model, times)
     }
 
     /// Whether some coordinate has zero inertia, so the model is a DAE (IDA).

@@ -66,6 +66,22 @@ impl LinearSolver {
     }
 }
 
+/// What the integrator does at a stop time (a table jump). The run always stops exactly
+/// at the jump; the options differ in what the integrator keeps of its past.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum JumpRestart {
+    /// Re-initialise and let the integrator estimate its first step (order 1, a small
+    /// step): forgets everything, the reference.
+    Cold,
+    /// Re-initialise (order 1) but start with the step size the integrator was about
+    /// to take before the stop, so it does not climb back from a tiny step.
+    KeepStep,
+    /// Do not re-initialise: keep the step, order and history across the jump and let
+    /// the error test shrink the step where the jump needs it.
+    KeepHistory,
+}
+
 /// gearc's default relative tolerance: [`SimOptions::default`], and so `gearc simulate`
 /// (when the model's `simulation` block gives none), `gearc sweep` and `gearc regress`.
 /// Chosen by the work-precision study (BENCHMARKS.md, "Work-precision"): the cheapest
@@ -112,6 +128,8 @@ pub struct SimOptions {
     /// Stop a run whose response grows without bound ([`runaway`]); off only when the
     /// user asks to run on (`--allow-growth`).
     pub runaway_guard: bool,
+    /// What the integrator keeps across a table jump.
+    pub jump_restart: JumpRestart,
 }
 
 impl Default for SimOptions {
@@ -130,6 +148,7 @@ impl Default for SimOptions {
             linear_solver: LinearSolver::Structured,
             backend: crate::compile::Backend::Native,
             runaway_guard: true,
+            jump_restart: JumpRestart::Cold,
         }
     }
 }
@@ -409,8 +428,11 @@ pub fn simulate(
 trait Integrator {
     fn step_to(&mut self, t: f64) -> Result<crate::solver::Step, SolverError>;
     fn set_stop_time(&mut self, t: f64) -> Result<(), SolverError>;
-    /// Restart at (t, y) after a discontinuity in the equations.
-    fn restart(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError>;
+    /// Restart at (t, y) after a discontinuity in the equations, with `first_step` as
+    /// the first step (None: the integrator estimates it).
+    fn restart(&mut self, t: f64, y: &[f64], first_step: Option<f64>) -> Result<(), SolverError>;
+    /// The step size the integrator would try next.
+    fn current_step(&self) -> f64;
     fn state(&self) -> &[f64];
     fn time(&self) -> f64;
     fn stats(&self) -> Stats;
@@ -434,8 +456,12 @@ impl Integrator for Cvode<System<'_>> {
     fn set_stop_time(&mut self, t: f64) -> Result<(), SolverError> {
         Cvode::set_stop_time(self, t)
     }
-    fn restart(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
+    fn restart(&mut self, t: f64, y: &[f64], first_step: Option<f64>) -> Result<(), SolverError> {
+        self.set_init_step(first_step.unwrap_or(0.0))?;
         self.reinit(t, y)
+    }
+    fn current_step(&self) -> f64 {
+        Cvode::current_step(self)
     }
     fn state(&self) -> &[f64] {
         Cvode::state(self)
@@ -598,7 +624,11 @@ impl Integrator for DaeIntegrator<'_> {
     fn set_stop_time(&mut self, t: f64) -> Result<(), SolverError> {
         self.ida.set_stop_time(t)
     }
-    fn restart(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
+    fn current_step(&self) -> f64 {
+        self.ida.current_step()
+    }
+    fn restart(&mut self, t: f64, y: &[f64], first_step: Option<f64>) -> Result<(), SolverError> {
+        self.ida.set_init_step(first_step.unwrap_or(0.0))?;
         let yp = self.ida.derivative().to_vec();
         self.ida.reinit(t, y, &yp)?;
         self.consistent(t)
@@ -687,14 +717,17 @@ fn integrate<I: Integrator>(
         };
         let t = step.t;
         let mut restart = false;
+        let mut first_step = None;
         match step.kind {
             StepKind::Reached => {}
             StepKind::StopTime => {
                 bp.next();
                 stop_set = None;
                 result.stats.stop_times += 1;
-                // Re-latch any released switch at the breakpoint.
-                if solver.modes().contains(&MODE_DIRECT) {
+                // Re-latch any released switch at the breakpoint (a change of the
+                // equations beyond the table jump: always a cold restart).
+                let relatch = solver.modes().contains(&MODE_DIRECT);
+                if relatch {
                     let fresh = modes_at(model, t, solver.state());
                     for (m, f) in solver.modes_mut().iter_mut().zip(fresh) {
                         if *m == MODE_DIRECT {
@@ -702,7 +735,15 @@ fn integrate<I: Integrator>(
                         }
                     }
                 }
-                restart = true;
+                match opts.jump_restart {
+                    _ if relatch => restart = true,
+                    JumpRestart::Cold => restart = true,
+                    JumpRestart::KeepStep => {
+                        restart = true;
+                        first_step = Some(solver.current_step());
+                    }
+                    JumpRestart::KeepHistory => {}
+                }
             }
             StepKind::Root(events) => {
                 let window = opts.chatter_window;
@@ -739,7 +780,7 @@ fn integrate<I: Integrator>(
         }
         if restart {
             add_stats(&mut acc, &solver.stats());
-            if let Err(e) = solver.restart(t, &y) {
+            if let Err(e) = solver.restart(t, &y, first_step.filter(|h| *h > 0.0)) {
                 result.error = Some(SimError::Solver { t, source: e });
                 break;
             }

@@ -480,6 +480,21 @@ impl<S: OdeSystem> Cvode<S> {
         Ok(())
     }
 
+    /// The step size the integrator would try next (after a stop, the step it would
+    /// have taken had the stop not cut it short).
+    pub fn current_step(&self) -> f64 {
+        self.mem.real(ffi::CVodeGetCurrentStep)
+    }
+
+    /// The first step after the next re-initialisation; 0 lets the integrator estimate
+    /// it (its default). Kept across re-initialisations until set again.
+    pub fn set_init_step(&mut self, h: f64) -> Result<(), SolverError> {
+        self.ctx.clear_message();
+        // SAFETY: valid memory.
+        let flag = unsafe { ffi::CVodeSetInitStep(self.mem.raw(), h) };
+        check_setup("CVodeSetInitStep", flag, self.t, &self.ctx)
+    }
+
     /// The state at [`Cvode::time`].
     pub fn state(&self) -> &[f64] {
         self.y.as_slice()

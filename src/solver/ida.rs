@@ -459,6 +459,21 @@ impl<S: DaeSystem> Ida<S> {
         Ok(())
     }
 
+    /// The step size the integrator would try next (after a stop, the step it would
+    /// have taken had the stop not cut it short).
+    pub fn current_step(&self) -> f64 {
+        self.mem.real(ffi::IDAGetCurrentStep)
+    }
+
+    /// The first step after the next re-initialisation; 0 lets the integrator estimate
+    /// it (its default). Kept across re-initialisations until set again.
+    pub fn set_init_step(&mut self, h: f64) -> Result<(), SolverError> {
+        self.ctx.clear_message();
+        // SAFETY: valid memory.
+        let flag = unsafe { ffi::IDASetInitStep(self.mem.raw(), h) };
+        check_setup("IDASetInitStep", flag, self.t, &self.ctx)
+    }
+
     /// The solution y at [`Ida::time`].
     pub fn state(&self) -> &[f64] {
         self.y.as_slice()

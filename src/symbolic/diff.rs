@@ -2,7 +2,17 @@
 //! dependence sets that give the Jacobian's sparsity pattern.
 
 use super::graph::{Binary, Graph, Node, NodeId, Unary};
-use std::collections::{BTreeSet, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+
+/// One addition of a sum built by [`Graph::sum`], seen from its derivative: how the
+/// sum's node combines the partial sum below it with the next term.
+#[derive(Clone, Copy)]
+enum SumLevel {
+    /// `Add(term, below)` (`term_first`) or `Add(below, term)`.
+    Add { term: NodeId, term_first: bool },
+    /// `Sub(below, x)`: the term was `-x`.
+    Sub { x: NodeId },
+}
 
 /// What to differentiate with respect to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -25,6 +35,12 @@ impl Differentiator {
     /// A differentiator with empty memo tables.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// How many derivatives (node, variable) have been taken and memoised: the work
+    /// differentiation has done.
+    pub fn derivatives(&self) -> usize {
+        self.memo.len()
     }
 
     /// The state variables a node depends on (through any path).
@@ -67,6 +83,109 @@ impl Differentiator {
         };
         self.time_deps.insert(id, b);
         b
+    }
+
+    /// The sum `Graph::sum(terms)` (which must already be in the graph) and its
+    /// derivative with respect to every state variable it depends on, ascending: the
+    /// same nodes, created in the same order, as [`Differentiator::diff`] of the sum for
+    /// each of its [`Differentiator::vars`], but in time linear in the terms. `diff`
+    /// walks the chain of partial sums down to the first term that holds the variable,
+    /// so a force summing k terms over k variables (a gear meshing with k others) cost
+    /// O(k^2); here each variable visits only the terms that hold it.
+    pub fn sum_gradient(&mut self, g: &mut Graph, terms: &[NodeId]) -> (NodeId, Vec<(u32, NodeId)>) {
+        // Replay the sum (every node exists, nothing is created) and record each level
+        // above the last node that is not a plain addition of a term (the base, whose
+        // derivative is taken as a whole).
+        let zero = g.constant(0.0);
+        let mut sum = zero;
+        let mut base = zero;
+        let mut levels: Vec<SumLevel> = Vec::new();
+        for &t in terms {
+            let next = g.add(sum, t);
+            if next == sum {
+                continue;
+            }
+            let level = match g.node(next) {
+                Node::Binary(Binary::Add, a, b) if a != b && (a, b) == (t, sum) => {
+                    Some(SumLevel::Add {
+                        term: t,
+                        term_first: true,
+                    })
+                }
+                Node::Binary(Binary::Add, a, b) if a != b && (a, b) == (sum, t) => {
+                    Some(SumLevel::Add {
+                        term: t,
+                        term_first: false,
+                    })
+                }
+                Node::Binary(Binary::Sub, a, x)
+                    if a == sum && g.node(t) == Node::Unary(Unary::Neg, x) =>
+                {
+                    Some(SumLevel::Sub { x })
+                }
+                _ => None,
+            };
+            match level {
+                Some(l) => levels.push(l),
+                None => {
+                    levels.clear();
+                    base = next;
+                }
+            }
+            sum = next;
+        }
+        // The levels whose term holds each variable, bottom to top.
+        let mut by_var: BTreeMap<u32, Vec<usize>> = BTreeMap::new();
+        for (m, level) in levels.iter().enumerate() {
+            let node = match *level {
+                SumLevel::Add { term, .. } => term,
+                SumLevel::Sub { x } => x,
+            };
+            if !self.deps.contains_key(&node) {
+                self.vars(g, node);
+            }
+            for &j in &self.deps[&node] {
+                by_var.entry(j).or_default().push(m);
+            }
+        }
+        for j in self.vars(g, base) {
+            by_var.entry(j).or_default();
+        }
+        let mut gradient = Vec::with_capacity(by_var.len());
+        let mut early = Vec::new();
+        for (j, held) in by_var {
+            let wrt = Wrt::Var(j);
+            // As `diff` recurses: on the way down (top level first) the terms that come
+            // before the partial sum in their node, then the base, then on the way up
+            // the other terms and the combinations. Levels whose term does not hold the
+            // variable create nothing there (x + 0 = x), so they are skipped.
+            early.clear();
+            for &m in held.iter().rev() {
+                early.push(match levels[m] {
+                    SumLevel::Add {
+                        term,
+                        term_first: true,
+                    } => Some(self.diff(g, term, wrt)),
+                    _ => None,
+                });
+            }
+            let mut d = self.diff(g, base, wrt);
+            for (&m, first) in held.iter().zip(early.iter().rev()) {
+                d = match (levels[m], *first) {
+                    (SumLevel::Add { .. }, Some(dt)) => g.add(dt, d),
+                    (SumLevel::Add { term, .. }, None) => {
+                        let dt = self.diff(g, term, wrt);
+                        g.add(d, dt)
+                    }
+                    (SumLevel::Sub { x }, _) => {
+                        let dx = self.diff(g, x, wrt);
+                        g.sub(d, dx)
+                    }
+                };
+            }
+            gradient.push((j, d));
+        }
+        (sum, gradient)
     }
 
     /// d(id)/d(wrt), built in the same graph.

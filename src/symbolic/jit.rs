@@ -276,18 +276,39 @@ fn translate(
         tables: 0,
     };
 
+    // Constants and state variables are materialised just before their first use and
+    // every output is stored as soon as it is computed, so that no value is live for
+    // longer than it needs to be: in a large model, values held across the whole
+    // function (and so across every call, which clobbers every float register) made
+    // register allocation grow faster than the tape.
     let mut regs: Vec<Option<Value>> = vec![None; tape.n_regs];
+    let mut source: Vec<Option<Source>> = vec![None; tape.n_regs];
     for &(r, c) in &tape.constants {
-        regs[r as usize] = Some(b.ins().f64const(c));
+        source[r as usize] = Some(Source::Const(c));
     }
     for &(r, i) in &tape.vars {
         limits.state = limits.state.max(i as usize + 1);
-        regs[r as usize] = Some(b.ins().load(types::F64, mem, y, 8 * i as i32));
+        source[r as usize] = Some(Source::Var(i));
     }
+    let is_input: Vec<bool> = source.iter().map(Option::is_some).collect();
+    let mut outputs_of: Vec<Vec<usize>> = vec![Vec::new(); tape.n_regs];
+    for (k, &r) in tape.outputs.iter().enumerate() {
+        outputs_of[r as usize].push(k);
+    }
+    let mut materialise = |b: &mut FunctionBuilder<'_>, regs: &mut [Option<Value>], r: u32| {
+        if regs[r as usize].is_none() {
+            regs[r as usize] = Some(match source[r as usize].take() {
+                Some(Source::Const(c)) => b.ins().f64const(c),
+                Some(Source::Var(i)) => b.ins().load(types::F64, mem, y, 8 * i as i32),
+                None => unreachable!("registers are defined before use"),
+            });
+        }
+    };
     let reg = |regs: &[Option<Value>], r: u32| {
         regs[r as usize].expect("registers are defined before use")
     };
     for ins in &tape.instrs {
+        ins.operands(&tape.terms, |r| materialise(&mut b, &mut regs, r));
         let (dst, v) = match *ins {
             Instr::Time { dst } => (dst, t),
             Instr::Unary { op, dst, a } => (dst, unary(&mut b, op, reg(&regs, a), ptr, f_f)),
@@ -371,13 +392,27 @@ fn translate(
             }
         };
         regs[dst as usize] = Some(v);
+        for &k in &outputs_of[dst as usize] {
+            b.ins().store(mem, v, out, 8 * k as i32);
+        }
     }
+    // Outputs that are constants or state variables (no instruction computes them).
     for (k, &r) in tape.outputs.iter().enumerate() {
-        b.ins().store(mem, reg(&regs, r), out, 8 * k as i32);
+        if is_input[r as usize] {
+            materialise(&mut b, &mut regs, r);
+            b.ins().store(mem, reg(&regs, r), out, 8 * k as i32);
+        }
     }
     b.ins().return_(&[]);
     b.finalize(config);
     limits
+}
+
+/// Where a register that no instruction computes gets its value.
+#[derive(Clone, Copy)]
+enum Source {
+    Const(f64),
+    Var(u32),
 }
 
 /// A unary operation: inline where Cranelift has the instruction, else a call to the

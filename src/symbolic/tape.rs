@@ -86,6 +86,38 @@ pub(super) enum Instr {
     },
 }
 
+impl Instr {
+    /// Calls `f` with every register the instruction reads (the terms of a `Lin` are
+    /// in `terms`).
+    pub(super) fn operands(&self, terms: &[(f64, u32)], mut f: impl FnMut(u32)) {
+        match *self {
+            Instr::Time { .. } => {}
+            Instr::Unary { a, .. }
+            | Instr::Powi { a, .. }
+            | Instr::Table { a, .. }
+            | Instr::TableSlope { a, .. } => f(a),
+            Instr::Add { a, b, .. }
+            | Instr::Sub { a, b, .. }
+            | Instr::Mul { a, b, .. }
+            | Instr::Div { a, b, .. }
+            | Instr::Binary { a, b, .. } => {
+                f(a);
+                f(b);
+            }
+            Instr::Lin { start, len, .. } => {
+                for &(_, r) in &terms[start as usize..(start + len) as usize] {
+                    f(r);
+                }
+            }
+            Instr::Switch { guard, on, off, .. } => {
+                f(guard);
+                f(on);
+                f(off);
+            }
+        }
+    }
+}
+
 /// A compiled list of expressions, evaluated together.
 #[derive(Clone, Debug)]
 pub struct Tape {
