@@ -19,6 +19,13 @@ pub enum Backend {
     Interpreter,
 }
 
+/// The largest tape translated to native code; a larger one runs on the interpreter.
+/// Cranelift's time grows faster than the tape (one generated planetary stage, dev build:
+/// 6.7 s for 103k instructions at 50 planets, 80 s for 823k at 400), while the
+/// interpreter's compile is linear and the equations are a small part of a run
+/// (docs/performance.md); every shipped model's tapes are far below this.
+pub const NATIVE_MAX_INSTRUCTIONS: usize = 20_000;
+
 /// A list of expressions compiled for one backend: the tape, and its native code when
 /// the backend is native and code generation succeeded.
 #[derive(Clone, Debug)]
@@ -33,8 +40,10 @@ impl Kernel {
         let tape = Tape::compile(g, roots);
         let taped = Instant::now();
         let native = match backend {
-            Backend::Native => NativeTape::compile(&tape).ok(),
-            Backend::Interpreter => None,
+            Backend::Native if tape.len() <= NATIVE_MAX_INSTRUCTIONS => {
+                NativeTape::compile(&tape).ok()
+            }
+            Backend::Native | Backend::Interpreter => None,
         };
         times.tapes += (taped - start).as_secs_f64();
         times.native += taped.elapsed().as_secs_f64();
