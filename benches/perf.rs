@@ -561,8 +561,8 @@ fn bench_work_precision(args: &[String]) {
                 WP_INDICATORS.join(" | ")
             );
             println!("|{}", "---|".repeat(9 + WP_INDICATORS.len()));
-            for (e, restart) in (max_exp..=min_exp)
-                .flat_map(|e| restarts.iter().map(move |r| (e, *r)))
+            for (e, restart) in
+                (max_exp..=min_exp).flat_map(|e| restarts.iter().map(move |r| (e, *r)))
             {
                 let rtol = 10f64.powi(-e);
                 let r = run(&p, &opts(rtol, restart));

@@ -15,7 +15,7 @@ fn root() -> PathBuf {
 }
 
 /// One planetary stage with `planets` planets (geometry valid up to 400 planets: 2583 +
-/// 2617 teeth is a multiple of every count used, and the planet circle is wide enough).
+/// 2617 teeth is a multiple of every count used (13, 25, 100), and the planet circle is wide enough).
 fn stage_model(planets: usize) -> String {
     format!(
         "import \"planetary.gear\"\nimport \"gears.gear\"\npart k = SquareWaveStiffness()\n\
@@ -57,7 +57,11 @@ fn assert_same_gradients(make: impl Fn() -> EquationSystem, what: &str) {
         let (sum, by_terms) = db.sum_gradient(&mut b.graph, &b.force_terms[i]);
         assert_eq!(sum, b.forces[i], "{what}: force {i}");
         assert_eq!(general, by_terms, "{what}: force {i}");
-        assert_eq!(a.graph.len(), b.graph.len(), "{what}: graph after force {i}");
+        assert_eq!(
+            a.graph.len(),
+            b.graph.len(),
+            "{what}: graph after force {i}"
+        );
     }
 }
 
@@ -78,17 +82,20 @@ fn sum_gradient_builds_what_diff_builds() {
     }
     let thesis = root().join("models/uofa_stage2.gear");
     for case in ["1", "3", "8"] {
-        assert_same_gradients(|| system(&thesis, Some(case)), &format!("thesis case {case}"));
+        assert_same_gradients(
+            || system(&thesis, Some(case)),
+            &format!("thesis case {case}"),
+        );
     }
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("stage.gear");
-    std::fs::write(&path, stage_model(12)).unwrap();
-    assert_same_gradients(|| system(&path, None), "12 planets");
+    std::fs::write(&path, stage_model(13)).unwrap();
+    assert_same_gradients(|| system(&path, None), "13 planets");
 }
 
 /// Graph nodes, derivatives taken and tape instructions per coordinate stay level from
-/// 25 to 100 planets (quadratic differentiation took about 4x more derivatives per
-/// coordinate at 100 planets than at 25).
+/// 25 to 100 planets (differentiating each whole sum took 1.8x more derivatives per
+/// coordinate at 100 planets than at 25: 1319 against 744).
 #[test]
 fn compile_work_per_coordinate_does_not_grow() {
     let dir = tempfile::tempdir().unwrap();

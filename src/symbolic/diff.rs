@@ -92,7 +92,11 @@ impl Differentiator {
     /// walks the chain of partial sums down to the first term that holds the variable,
     /// so a force summing k terms over k variables (a gear meshing with k others) cost
     /// O(k^2); here each variable visits only the terms that hold it.
-    pub fn sum_gradient(&mut self, g: &mut Graph, terms: &[NodeId]) -> (NodeId, Vec<(u32, NodeId)>) {
+    pub fn sum_gradient(
+        &mut self,
+        g: &mut Graph,
+        terms: &[NodeId],
+    ) -> (NodeId, Vec<(u32, NodeId)>) {
         // Replay the sum (every node exists, nothing is created) and record each level
         // above the last node that is not a plain addition of a term (the base, whose
         // derivative is taken as a whole).
