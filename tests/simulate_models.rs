@@ -212,3 +212,50 @@ fn tight_tolerance_runs_restart_cleanly_at_table_jumps() {
     assert!(r.error.is_none(), "{:?}", r.error);
     assert!(r.stats.stop_times > 5);
 }
+
+/// Every restart strategy at the table jumps runs the thesis model (Case 1 and Case 8,
+/// with its clearances) through its stop times, the non-default ones really change the
+/// integration (other step counts), and x_signal's RMS stays within 1e-4 of the cold
+/// restarts' at the default tolerances.
+#[test]
+fn jump_restart_strategies_agree_with_cold_restarts() {
+    use gearc::simulate::JumpRestart;
+    for case in ["1", "8"] {
+        let with = |jump_restart| {
+            let r = run(
+                &thesis(),
+                &[],
+                Some(case),
+                &SimOptions {
+                    jump_restart,
+                    ..short(0.05)
+                },
+            );
+            assert!(
+                r.error.is_none(),
+                "case {case} {jump_restart:?}: {:?}",
+                r.error
+            );
+            assert!(
+                r.stats.stop_times > 5,
+                "case {case}: {}",
+                r.stats.stop_times
+            );
+            r
+        };
+        let cold = with(JumpRestart::Cold);
+        let reference = rms(column(&cold, "x_signal"));
+        for other in [JumpRestart::KeepStep, JumpRestart::KeepHistory] {
+            let r = with(other);
+            assert_ne!(
+                r.stats.solver.steps, cold.stats.solver.steps,
+                "case {case} {other:?}"
+            );
+            let e = (rms(column(&r, "x_signal")) - reference).abs() / reference;
+            assert!(
+                e < 1e-4,
+                "case {case} {other:?}: x_signal RMS off by {e:.1e}"
+            );
+        }
+    }
+}

@@ -282,19 +282,14 @@ fn translate(
     // function (and so across every call, which clobbers every float register) made
     // register allocation grow faster than the tape.
     let mut regs: Vec<Option<Value>> = vec![None; tape.n_regs];
-    let mut source: Vec<Option<Source>> = vec![None; tape.n_regs];
-    for &(r, c) in &tape.constants {
-        source[r as usize] = Some(Source::Const(c));
-    }
-    for &(r, i) in &tape.vars {
-        limits.state = limits.state.max(i as usize + 1);
-        source[r as usize] = Some(Source::Var(i));
-    }
+    let (mut source, outputs_of) = sources_and_outputs(tape);
+    limits.state = tape
+        .vars
+        .iter()
+        .map(|&(_, i)| i as usize + 1)
+        .max()
+        .unwrap_or(0);
     let is_input: Vec<bool> = source.iter().map(Option::is_some).collect();
-    let mut outputs_of: Vec<Vec<usize>> = vec![Vec::new(); tape.n_regs];
-    for (k, &r) in tape.outputs.iter().enumerate() {
-        outputs_of[r as usize].push(k);
-    }
     let mut materialise = |b: &mut FunctionBuilder<'_>, regs: &mut [Option<Value>], r: u32| {
         if regs[r as usize].is_none() {
             regs[r as usize] = Some(match source[r as usize].take() {
@@ -406,6 +401,23 @@ fn translate(
     b.ins().return_(&[]);
     b.finalize(config);
     limits
+}
+
+/// Where each register that no instruction computes gets its value, and the outputs
+/// each register is stored to.
+fn sources_and_outputs(tape: &Tape) -> (Vec<Option<Source>>, Vec<Vec<usize>>) {
+    let mut source: Vec<Option<Source>> = vec![None; tape.n_regs];
+    for &(r, c) in &tape.constants {
+        source[r as usize] = Some(Source::Const(c));
+    }
+    for &(r, i) in &tape.vars {
+        source[r as usize] = Some(Source::Var(i));
+    }
+    let mut outputs_of: Vec<Vec<usize>> = vec![Vec::new(); tape.n_regs];
+    for (k, &r) in tape.outputs.iter().enumerate() {
+        outputs_of[r as usize].push(k);
+    }
+    (source, outputs_of)
 }
 
 /// Where a register that no instruction computes gets its value.
