@@ -1,6 +1,8 @@
 //! `gearc check`: load a model and print what it contains, or its diagnostics.
 
+use super::json::Reporter;
 use super::{emit_then, ModelArgs, Outcome};
+use crate::lang::Located;
 use clap::Args;
 
 /// Arguments of `gearc check`.
@@ -8,7 +10,8 @@ use clap::Args;
 pub struct CheckArgs {
     #[command(flatten)]
     model: ModelArgs,
-    /// Print the elaborated model as JSON (for tools).
+    /// Print the elaborated model as a `gearc/1` JSON document (docs/json.md); errors
+    /// too become a JSON document on stdout.
     #[arg(long)]
     json: bool,
     /// Skip the statics (the equilibrium solve, mesh forces and floating modes).
@@ -37,19 +40,17 @@ fn statics(
 
 /// Runs `gearc check`.
 pub fn run(a: &CheckArgs) -> Outcome {
+    let report = Reporter { json: a.json };
     let opts = match a.model.load_options() {
         Ok(o) => o,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return Outcome::UserError;
-        }
+        Err(e) => return report.fail_plain("arguments", &e, Outcome::UserError),
     };
     if let Some(kind) = crate::pipeline::special_file_kind(&a.model.model) {
-        eprintln!(
-            "error: {}: is {kind}, not a model file; give the path of a .gear file",
-            a.model.model.display()
-        );
-        return Outcome::UserError;
+        let e = crate::pipeline::PipelineError::NotAFile {
+            path: a.model.model.clone(),
+            kind,
+        };
+        return report.fail_pipeline(&e);
     }
     match crate::lang::load(&a.model.model, &opts) {
         Ok(l) => {
@@ -62,8 +63,8 @@ pub fn run(a: &CheckArgs) -> Outcome {
                 Ok(s) => s,
                 Err(e) => {
                     let d = crate::pipeline::assemble_diagnostic(&e);
-                    eprint!("{}", crate::lang::render(&[d], &l.sources));
-                    return Outcome::UserError;
+                    let text = crate::lang::render(std::slice::from_ref(&d), &l.sources);
+                    return report.fail(&Located::of(&d, &l.sources), &text, Outcome::UserError);
                 }
             };
             if a.json {
@@ -82,8 +83,10 @@ pub fn run(a: &CheckArgs) -> Outcome {
             emit_then(&text, Outcome::Success)
         }
         Err(f) => {
-            eprint!("{}", crate::lang::render(&f.diagnostics, &f.sources));
-            Outcome::UserError
+            let text = crate::lang::render(&f.diagnostics, &f.sources);
+            let first = Located::first_error(&f.diagnostics, &f.sources)
+                .unwrap_or_else(|| super::json::plain("model", "the model did not load"));
+            report.fail(&first, &text, Outcome::UserError)
         }
     }
 }

@@ -4,14 +4,19 @@
 mod check;
 mod cluster;
 mod equations;
+mod json;
 pub use equations::{format_element_terms, format_equations};
 mod modes;
+pub use modes::modes_json;
 mod quantity;
 mod regress;
 mod simulate;
+pub use simulate::summary_value;
 mod stability;
+pub use stability::stability_json;
 mod stiffness;
 mod sweep;
+pub use sweep::sweep_with_args;
 
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;

@@ -77,7 +77,7 @@ pub fn modes_json(lin: &LinearSystem, analysis: &ModalAnalysis) -> Value {
             })
         })
         .collect();
-    json!({
+    crate::output::json::document("modes", json!({
         "coordinates": lin.coordinates,
         "modes": modes,
         "damped_eigenvalues": analysis.damped_eigenvalues,
@@ -87,7 +87,7 @@ pub fn modes_json(lin: &LinearSystem, analysis: &ModalAnalysis) -> Value {
             "multiplicity": crate::linear::modes::MULTIPLICITY_TOLERANCE,
             "shape": crate::linear::classify::SHAPE_TOLERANCE,
         },
-    })
+    }))
 }
 
 fn matrix_json(m: &DMatrix<f64>) -> Value {

@@ -3,8 +3,10 @@
 //! and conclusions, and optionally write the markdown report. Exits 2 when any check or
 //! conclusion fails.
 
+use super::json::Reporter;
 use super::Outcome;
-use crate::regress::{Reference, RegressError, RegressOptions};
+use crate::regress::{Reference, RegressError, RegressOptions, Regression, Val};
+use serde_json::{json, Value};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -31,16 +33,79 @@ pub struct RegressArgs {
     force_jobs: bool,
     #[command(flatten)]
     solver: super::simulate::SolverArgs,
+    /// Print the checks and conclusions as a `gearc/1` JSON document on stdout instead
+    /// of the table (docs/json.md); errors too become a JSON document on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// A compared value as plain JSON: a number or a string.
+fn value(v: &Val) -> Value {
+    match v {
+        Val::Num(x) => json!(x),
+        Val::Text(t) => json!(t),
+    }
+}
+
+/// The `--json` document's fields.
+fn regression_json(reg: &Regression) -> Value {
+    let c = reg.counts();
+    let checks: Vec<Value> = reg
+        .checks
+        .iter()
+        .map(|k| {
+            let diff = k.relative_difference();
+            json!({
+                "id": k.id,
+                "quantity": k.quantity,
+                "case": k.case,
+                "sets": k.sets.iter().map(|(n, v)| json!({"name": n, "value": v})).collect::<Vec<_>>(),
+                "unit": k.unit,
+                "published": value(&k.published),
+                "gearc": value(&k.gearc),
+                "relative_difference": diff.is_finite().then_some(diff),
+                "tolerance": k.tolerance.describe(),
+                "status": k.status.label().to_lowercase(),
+            })
+        })
+        .collect();
+    let conclusions: Vec<Value> = reg
+        .conclusions
+        .iter()
+        .map(|k| json!({"id": k.id, "text": k.text, "source": k.source, "status": k.status.label().to_lowercase()}))
+        .collect();
+    let runs: Vec<Value> = reg
+        .runs
+        .iter()
+        .map(|r| {
+            json!({
+                "case": r.key.case,
+                "sets": r.key.sets.iter().map(|(n, v)| json!({"name": n, "value": v})).collect::<Vec<_>>(),
+                "t_end": r.t_end,
+                "rate": r.rate,
+                "error": r.error,
+                "steps": r.steps,
+                "wall_time": r.wall_time,
+            })
+        })
+        .collect();
+    json!({
+        "model": reg.model,
+        "quick": reg.quick,
+        "passed": reg.passed(),
+        "counts": {"pass": c.pass, "fail": c.fail, "known": c.known, "calibration": c.calibration, "info": c.info},
+        "checks": checks,
+        "conclusions": conclusions,
+        "runs": runs,
+    })
 }
 
 /// Runs `gearc regress`.
 pub fn run(a: &RegressArgs) -> Outcome {
+    let report = Reporter { json: a.json };
     let reference = match Reference::load(&a.against) {
         Ok(r) => r,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return Outcome::UserError;
-        }
+        Err(e) => return report.fail_plain("reference", &e.to_string(), Outcome::UserError),
     };
     let (jobs, warning) = crate::pipeline::worker_count(a.jobs, a.force_jobs);
     if let Some(w) = warning {
@@ -48,10 +113,7 @@ pub fn run(a: &RegressArgs) -> Outcome {
     }
     let settings = match a.solver.run_settings() {
         Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return Outcome::UserError;
-        }
+        Err(e) => return report.fail_plain("arguments", &e, Outcome::UserError),
     };
     let opts = RegressOptions {
         quick: a.quick,
@@ -63,19 +125,25 @@ pub fn run(a: &RegressArgs) -> Outcome {
     let reg = match result {
         Ok(r) => r,
         Err(RegressError::Model(e)) => {
-            eprint!("{e}");
-            return Outcome::UserError;
+            return report.fail(&model_error(&a.model, &e), &e, Outcome::UserError)
         }
         Err(RegressError::Settings(e)) => {
-            eprintln!("error: {e}");
-            return Outcome::UserError;
+            return report.fail_plain("settings", &e, Outcome::UserError)
         }
-        Err(e) => {
-            eprintln!("error: {e}");
-            return Outcome::Failure;
-        }
+        Err(e) => return report.fail_plain("internal", &e.to_string(), Outcome::Failure),
     };
-    if let Err(o) = super::emit(&reg.text()) {
+    let passed = if reg.passed() {
+        Outcome::Success
+    } else {
+        Outcome::Failure
+    };
+    let shown = if a.json {
+        let doc = crate::output::json::document("regress", regression_json(&reg));
+        super::emit(&format!("{doc}\n"))
+    } else {
+        super::emit(&reg.text())
+    };
+    if let Err(o) = shown {
         return o;
     }
     if let Some(path) = &a.report {
@@ -95,9 +163,14 @@ pub fn run(a: &RegressArgs) -> Outcome {
         }
         eprintln!("wrote {}", path.display());
     }
-    if reg.passed() {
-        Outcome::Success
-    } else {
-        Outcome::Failure
-    }
+    passed
+}
+
+/// The model's error as plain values: regress keeps only the rendered diagnostics, so
+/// the model is loaded again for the first error's place.
+fn model_error(model: &std::path::Path, rendered: &str) -> crate::lang::Located {
+    crate::lang::load(model, &Default::default())
+        .err()
+        .and_then(|f| crate::lang::Located::first_error(&f.diagnostics, &f.sources))
+        .unwrap_or_else(|| super::json::plain("model", rendered.trim()))
 }

@@ -1,10 +1,14 @@
-//! `gearc simulate`: compile a model, integrate it, and write its outputs (CSV and Arrow
-//! IPC), `summary.json` and plots; print a short summary.
+//! `gearc simulate`: compile a model, integrate it, and write its outputs (CSV, Arrow
+//! IPC and Parquet), `summary.json` and plots; print a short summary.
 
+use super::json::{plain, Reporter};
 use super::{emit, quantity, ModelArgs, Outcome};
 use crate::analysis::Summary;
 use crate::compile::Backend;
-use crate::output::{write_arrow_ipc, write_csv, Column, FolderLock, LockError, Staging, SUMMARY};
+use crate::output::{
+    write_arrow_ipc, write_csv, write_series_parquet, Column, FolderLock, LockError, Staging,
+    SUMMARY,
+};
 use crate::pipeline::RunSettings;
 use crate::simulate::{Init, LinearSolver, SimOptions, SimResult};
 use clap::{Args, ValueEnum};
@@ -195,6 +199,10 @@ pub struct SimulateArgs {
     /// No progress bar and no summary on stdout.
     #[arg(short, long)]
     quiet: bool,
+    /// Print the run as a `gearc/1` JSON document on stdout instead of the summary
+    /// (docs/json.md); errors too become a JSON document on stdout.
+    #[arg(long)]
+    json: bool,
 }
 
 fn file_stem(name: &str) -> String {
@@ -222,7 +230,8 @@ pub fn default_out_dir(model: &Path, case: Option<&str>) -> PathBuf {
     Path::new("out").join(name)
 }
 
-/// Writes the time series of a result to `outputs.csv` and `outputs.arrow`.
+/// Writes the time series of a result to `outputs.csv`, `outputs.arrow` and
+/// `outputs.parquet`.
 pub fn write_series(dir: &Path, r: &SimResult) -> Result<(), String> {
     let mut cols = vec![Column::new("time", "s", r.t.clone())];
     for ((name, unit), v) in r.outputs.iter().zip(&r.columns) {
@@ -230,6 +239,7 @@ pub fn write_series(dir: &Path, r: &SimResult) -> Result<(), String> {
     }
     write_csv(dir.join("outputs.csv"), &cols).map_err(|e| e.to_string())?;
     write_arrow_ipc(dir.join("outputs.arrow"), &cols).map_err(|e| e.to_string())?;
+    write_series_parquet(dir.join("outputs.parquet"), &cols).map_err(|e| e.to_string())?;
     Ok(())
 }
 
@@ -296,7 +306,13 @@ fn progress_bar(quiet: bool) -> Option<ProgressBar> {
 }
 
 /// The files a run writes, which a new run replaces as a set.
-const RUN_FILES: [&str; 4] = ["outputs.csv", "outputs.arrow", "plots", SUMMARY];
+const RUN_FILES: [&str; 5] = [
+    "outputs.csv",
+    "outputs.arrow",
+    "outputs.parquet",
+    "plots",
+    SUMMARY,
+];
 
 /// Everything but the run settings, from the command line.
 fn base_options(a: &SimulateArgs) -> SimOptions {
@@ -321,12 +337,26 @@ fn base_options(a: &SimulateArgs) -> SimOptions {
     }
 }
 
+/// The content of `summary.json` but its `files` list: the run's summary and its first
+/// non-finite sample (null when none); the Python package's `Run.summary`.
+pub fn summary_value(run: &crate::pipeline::Run) -> Result<serde_json::Value, String> {
+    let mut value =
+        serde_json::to_value(&run.summary).map_err(|e| format!("summary.json: {e}"))?;
+    if let Some(obj) = value.as_object_mut() {
+        obj.insert(
+            "nonfinite".into(),
+            serde_json::json!(run.nonfinite.as_ref().map(|n| n.to_string())),
+        );
+    }
+    Ok(value)
+}
+
 /// Writes the set of files into the staging folder, `summary.json` last (listing the
 /// files beside it); the first failure is returned.
 fn write_set(dir: &Path, run: &crate::pipeline::Run, plots: bool) -> Result<(), String> {
     let (result, summary) = (&run.result, &run.summary);
     write_series(dir, result)?;
-    let mut files = vec!["outputs.csv", "outputs.arrow"];
+    let mut files = vec!["outputs.csv", "outputs.arrow", "outputs.parquet"];
     if plots && result.t.len() > 1 {
         match write_plots(dir, result, summary) {
             Ok(()) => files.push("plots"),
@@ -337,32 +367,30 @@ fn write_set(dir: &Path, run: &crate::pipeline::Run, plots: bool) -> Result<(), 
             }
         }
     }
-    let mut value = serde_json::to_value(summary).map_err(|e| format!("summary.json: {e}"))?;
+    let mut value = summary_value(run)?;
     if let Some(obj) = value.as_object_mut() {
         obj.insert("files".into(), serde_json::json!(files));
-        obj.insert(
-            "nonfinite".into(),
-            serde_json::json!(run.nonfinite.as_ref().map(|n| n.to_string())),
-        );
     }
     let text = serde_json::to_string_pretty(&value).map_err(|e| format!("summary.json: {e}"))?;
     std::fs::write(dir.join(SUMMARY), text).map_err(|e| format!("summary.json: {e}"))
 }
 
 /// Locks the output folder (one writer at a time: a second run into it is refused, not
-/// interleaved) and opens a staging folder in it; the failure is printed and returned.
-fn lock_and_stage(out_dir: &Path) -> Result<(FolderLock, Staging), Outcome> {
+/// interleaved) and opens a staging folder in it; the failure is reported and returned.
+fn lock_and_stage(out_dir: &Path, report: Reporter) -> Result<(FolderLock, Staging), Outcome> {
     let fail = |m: String| {
-        eprintln!("error: cannot write the outputs: {m}");
-        Outcome::OutputFailed
+        report.fail_plain(
+            "output",
+            &format!("cannot write the outputs: {m}"),
+            Outcome::OutputFailed,
+        )
     };
     std::fs::create_dir_all(out_dir)
         .map_err(|e| fail(format!("cannot create {}: {e}", out_dir.display())))?;
     let lock = match FolderLock::acquire(out_dir, "gearc simulate") {
         Ok(l) => l,
         Err(e @ LockError::Held { .. }) => {
-            eprintln!("error: {e}");
-            return Err(Outcome::UserError);
+            return Err(report.fail_plain("locked", &e.to_string(), Outcome::UserError));
         }
         Err(e) => return Err(fail(e.to_string())),
     };
@@ -370,34 +398,39 @@ fn lock_and_stage(out_dir: &Path) -> Result<(FolderLock, Staging), Outcome> {
     Ok((lock, staging))
 }
 
-/// Runs `gearc simulate`.
-pub fn run(a: &SimulateArgs) -> Outcome {
-    let fail_user = |m: String| {
-        eprintln!("error: {m}");
-        Outcome::UserError
-    };
+/// Loads the model and resolves its settings; the failure is reported.
+fn prepare_run(
+    a: &SimulateArgs,
+    report: Reporter,
+) -> Result<(crate::pipeline::Prepared, SimOptions, f64), Outcome> {
     let (opts, settings, limit) = match (
         a.model.load_options(),
         a.settings.run_settings(),
         a.settings.size_limit(),
     ) {
         (Ok(o), Ok(s), Ok(l)) => (o, s, l),
-        (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => return fail_user(e),
-    };
-    // The model is loaded once: its simulation block and case come with it.
-    let prepared = match crate::pipeline::prepare(&a.model.model, &opts) {
-        Ok(p) => p,
-        Err(e) => {
-            eprint!("{e}");
-            return Outcome::UserError;
+        (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => {
+            return Err(report.fail_plain("arguments", &e, Outcome::UserError))
         }
     };
+    // The model is loaded once: its simulation block and case come with it.
+    let prepared = crate::pipeline::prepare(&a.model.model, &opts)
+        .map_err(|e| report.fail_pipeline(&e))?;
     if !prepared.warnings.is_empty() {
         eprint!("{}", prepared.warnings);
     }
-    let sim = match settings.resolve(&prepared.model.simulation, &base_options(a)) {
-        Ok(s) => s,
-        Err(e) => return fail_user(e.to_string()),
+    let sim = settings
+        .resolve(&prepared.model.simulation, &base_options(a))
+        .map_err(|e| report.fail_plain("settings", &e.to_string(), Outcome::UserError))?;
+    Ok((prepared, sim, limit))
+}
+
+/// Runs `gearc simulate`.
+pub fn run(a: &SimulateArgs) -> Outcome {
+    let report = Reporter { json: a.json };
+    let (prepared, sim, limit) = match prepare_run(a, report) {
+        Ok(p) => p,
+        Err(o) => return o,
     };
     let out_dir = a
         .out
@@ -413,52 +446,77 @@ pub fn run(a: &SimulateArgs) -> Outcome {
         }
     }) {
         Ok(r) => r,
-        Err(e) => {
-            eprint!("{e}");
-            return Outcome::UserError;
-        }
+        Err(e) => return report.fail_pipeline(&e),
     };
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }
-    let (_lock, staging) = match lock_and_stage(&out_dir) {
+    let (_lock, staging) = match lock_and_stage(&out_dir, report) {
         Ok(pair) => pair,
         Err(o) => return o,
     };
     let written = write_set(staging.path(), &run, !a.no_plots)
         .and_then(|()| staging.commit(&RUN_FILES).map_err(|e| e.to_string()));
     if let Err(e) = written {
-        eprintln!(
-            "error: writing the outputs: {e}\n  {} is left as it was before this run",
+        let text = format!(
+            "error: writing the outputs: {e}\n  {} is left as it was before this run\n",
             out_dir.display()
         );
-        return Outcome::OutputFailed;
+        return report.fail(&plain("output", e), &text, Outcome::OutputFailed);
     }
-    if !a.quiet {
-        if let Err(o) = emit(&summary_text(&run.summary, &run.model, &out_dir)) {
+    finish(a, report, &run, &out_dir)
+}
+
+/// The end of a run that wrote its files: the summary (text or JSON), then the run's
+/// own failure (the solver, a non-finite sample) if any.
+fn finish(
+    a: &SimulateArgs,
+    report: Reporter,
+    run: &crate::pipeline::Run,
+    out_dir: &Path,
+) -> Outcome {
+    if !a.quiet && !a.json {
+        if let Err(o) = emit(&summary_text(&run.summary, &run.model, out_dir)) {
             return o;
         }
     }
     if let Some(e) = &run.result.error {
-        eprintln!(
-            "error: {e}\n  the output up to t = {:.6} s is in {}",
+        let text = format!(
+            "error: {e}\n  the output up to t = {:.6} s is in {}\n",
             run.result.t.last().copied().unwrap_or(0.0),
             out_dir.display()
         );
-        return Outcome::Failure;
+        return report.fail(&plain("simulation", e.to_string()), &text, Outcome::Failure);
     }
     if let Some(n) = &run.nonfinite {
         if a.settings.allow_nonfinite() {
             eprintln!("warning: {n}");
         } else {
-            eprintln!(
-                "error: {n}\n  the output is in {}; --allow-nonfinite accepts such a run",
+            let text = format!(
+                "error: {n}\n  the output is in {}; --allow-nonfinite accepts such a run\n",
                 out_dir.display()
             );
-            return Outcome::Failure;
+            return report.fail(&plain("nonfinite", n.to_string()), &text, Outcome::Failure);
         }
     }
-    Outcome::Success
+    if !a.json {
+        return Outcome::Success;
+    }
+    match summary_value(run) {
+        Ok(summary) => Reporter::success(
+            "simulate",
+            serde_json::json!({
+                "out": out_dir.display().to_string(),
+                "files": RUN_FILES
+                    .iter()
+                    .filter(|f| out_dir.join(f).exists())
+                    .collect::<Vec<_>>(),
+                "summary": summary,
+            }),
+            Outcome::Success,
+        ),
+        Err(e) => report.fail_plain("internal", &e, Outcome::Failure),
+    }
 }
 
 /// The short summary printed after a run: the model's primary outputs (else its first

@@ -19,7 +19,7 @@ pub struct StabilityArgs {
 
 /// The `--json` document (the schema of docs/modes.md).
 pub fn stability_json(f: &Floquet) -> Value {
-    json!({
+    crate::output::json::document("stability", json!({
         "period_s": f.period.seconds,
         "commensurate": f.period.commensurate,
         "mesh_periods_s": f.period.mesh_periods,
@@ -33,7 +33,7 @@ pub fn stability_json(f: &Floquet) -> Value {
         "growth_shape": f.growth_shape,
         "dominant_frequency_hz": f.dominant_frequency_hz,
         "steps_per_period": f.steps,
-    })
+    }))
 }
 
 fn print_report(lin: &LinearSystem, f: &Floquet) {

@@ -2,6 +2,7 @@
 //! mesh, named after it) and plot them (PNG and SVG), in the style of the thesis's
 //! Figs. 4.2-4.6: each mesh's table played at its mesh frequency and phase.
 
+use super::json::Reporter;
 use super::{emit_then, quantity, ModelArgs, Outcome};
 use crate::output::{write_csv, Column};
 use crate::pipeline::budget::sample_count;
@@ -33,24 +34,23 @@ pub struct StiffnessArgs {
     /// Largest estimated memory, and output size, the tables may need (e.g. `16GiB`).
     #[arg(long, default_value = "4GiB")]
     size_limit: String,
+    /// Print what was written as a `gearc/1` JSON document on stdout (docs/json.md);
+    /// errors too become a JSON document on stdout.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Runs `gearc stiffness`.
 pub fn run(a: &StiffnessArgs) -> Outcome {
-    let user = |m: String| {
-        eprintln!("error: {m}");
-        Outcome::UserError
-    };
+    let report = Reporter { json: a.json };
+    let user = |m: String| report.fail_plain("arguments", &m, Outcome::UserError);
     let opts = match a.model.load_options() {
         Ok(o) => o,
         Err(e) => return user(e),
     };
     let p = match crate::pipeline::prepare(&a.model.model, &opts) {
         Ok(p) => p,
-        Err(e) => {
-            eprint!("{e}");
-            return Outcome::UserError;
-        }
+        Err(e) => return report.fail_pipeline(&e),
     };
     let t_end = match a.t_end.as_deref().map(quantity::time).transpose() {
         // The one resolution of settings: the command line, the model's block, gearc's
@@ -104,13 +104,11 @@ pub fn run(a: &StiffnessArgs) -> Outcome {
         let k = t.iter().map(|&ti| table.eval(kin.position(ti))).collect();
         cols.push(Column::new(mesh.name.clone(), "N/m", k));
     }
-    if let Err(e) = std::fs::create_dir_all(&a.out) {
-        eprintln!("error: cannot create {}: {e}", a.out.display());
-        return Outcome::OutputFailed;
-    }
-    if let Err(e) = write_csv(a.out.join("stiffness.csv"), &cols) {
-        eprintln!("error: {e}");
-        return Outcome::OutputFailed;
+    let written = std::fs::create_dir_all(&a.out)
+        .map_err(|e| format!("cannot create {}: {e}", a.out.display()))
+        .and_then(|()| write_csv(a.out.join("stiffness.csv"), &cols).map_err(|e| e.to_string()));
+    if let Err(e) = written {
+        return report.fail_plain("output", &e, Outcome::OutputFailed);
     }
     let panels: Vec<Panel> = cols[1..]
         .iter()
@@ -137,18 +135,42 @@ pub fn run(a: &StiffnessArgs) -> Outcome {
     ) {
         eprintln!("warning: plot: {e}");
     }
-    let mut text = format!(
-        "{} mesh table(s) over 0-{t_end} s written to {}\n",
-        cols.len() - 1,
-        a.out.display()
-    );
-    for c in &cols[1..] {
-        let (lo, hi) = c
-            .values
+    finish(a, t_end, &cols[1..])
+}
+
+/// The report of the tables written: one line per mesh (its range), or the JSON
+/// document.
+fn finish(a: &StiffnessArgs, t_end: f64, meshes: &[Column]) -> Outcome {
+    let range = |c: &Column| {
+        c.values
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
                 (l.min(v), h.max(v))
-            });
+            })
+    };
+    if a.json {
+        let tables: Vec<serde_json::Value> = meshes
+            .iter()
+            .map(|c| {
+                let (lo, hi) = range(c);
+                serde_json::json!({"name": c.name, "unit": c.unit, "min": lo, "max": hi})
+            })
+            .collect();
+        let fields = serde_json::json!({
+            "out": a.out.display().to_string(),
+            "t_end": t_end,
+            "files": ["stiffness.csv"],
+            "meshes": tables,
+        });
+        return Reporter::success("stiffness", fields, Outcome::Success);
+    }
+    let mut text = format!(
+        "{} mesh table(s) over 0-{t_end} s written to {}\n",
+        meshes.len(),
+        a.out.display()
+    );
+    for c in meshes {
+        let (lo, hi) = range(c);
         text.push_str(&format!(
             "  {:<20} min {:.4e} N/m, max {:.4e} N/m\n",
             c.name, lo, hi

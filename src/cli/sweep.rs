@@ -2,7 +2,9 @@
 //! trend plots; `--status` for where a sharded sweep stands) and `gearc merge` (join the
 //! tables of a sharded sweep): the command line's side; the work is in [`crate::sweep`].
 
+use super::json::{plain, Reporter};
 use super::simulate::SettingsArgs;
+use crate::lang::Located;
 use super::{emit, emit_then, quantity, Outcome};
 use crate::cluster::slurm::{is_slurm_spec, resolve_shard, slurm_jobs};
 use crate::pipeline::{worker_count, DEFAULT_SIZE_LIMIT};
@@ -93,6 +95,10 @@ pub struct SweepArgs {
     /// No progress bar.
     #[arg(short, long)]
     quiet: bool,
+    /// Print the sweep's counts as a `gearc/1` JSON document on stdout (docs/json.md);
+    /// errors too become a JSON document on stdout.
+    #[arg(long)]
+    json: bool,
     /// Say which shards and runs of the sweep in these folders (one per shard) are
     /// done, failed or missing, and what to run again; exit 0 when every run is ok,
     /// 2 when some are not, 1 when the folders are not of one sweep.
@@ -112,6 +118,10 @@ pub struct MergeArgs {
     /// refusing them.
     #[arg(long)]
     partial: bool,
+    /// Print the merge's counts as a `gearc/1` JSON document on stdout (docs/json.md);
+    /// errors too become a JSON document on stdout.
+    #[arg(long)]
+    json: bool,
 }
 
 /// The exit code of a sweep error.
@@ -125,16 +135,33 @@ fn outcome_of(e: &SweepError) -> Outcome {
 
 /// Prints a sweep error and returns its exit code.
 pub(super) fn fail(e: &SweepError) -> Outcome {
-    let text = e.to_string();
-    if text.starts_with("error:") || text.contains("\n") {
-        eprint!("{text}");
-        if !text.ends_with('\n') {
-            eprintln!();
-        }
-    } else {
-        eprintln!("error: {text}");
+    fail_with(e, Reporter { json: false })
+}
+
+/// A sweep error as plain values: the model's diagnostic, else the kind of failure.
+fn located(e: &SweepError) -> Located {
+    match e {
+        SweepError::Model(p) => p.located(),
+        _ => plain(
+            match e.kind() {
+                ErrorKind::User => "arguments",
+                ErrorKind::Output => "output",
+                ErrorKind::Internal => "internal",
+            },
+            e.to_string().trim().trim_start_matches("error: "),
+        ),
     }
-    outcome_of(e)
+}
+
+/// Reports a sweep error (with `--json`, also as a document) and returns its exit code.
+fn fail_with(e: &SweepError, report: Reporter) -> Outcome {
+    let text = e.to_string();
+    let text = if text.starts_with("error:") || text.contains('\n') {
+        text
+    } else {
+        format!("error: {text}\n")
+    };
+    report.fail(&located(e), &text, outcome_of(e))
 }
 
 /// A sweep's command line (model, grid, shard) as a checked [`Plan`].
@@ -193,6 +220,49 @@ pub(super) fn plan_of(
     })
 }
 
+/// `gearc sweep`'s grid arguments alone, for [`sweep_with_args`].
+#[derive(clap::Parser, Debug)]
+#[command(name = "sweep", no_binary_name = true)]
+struct LibraryGrid {
+    #[command(flatten)]
+    grid: GridArgs,
+}
+
+/// A sweep for a library caller (the Python package), made exactly as `gearc sweep`
+/// makes it: `args` are its grid and settings arguments (`--param crack=0:0.1:0.5`,
+/// `--cases 1,3`, `--set`, `--outputs`, `--keep-series`, `--t-end`, ...), parsed by the
+/// same definitions; the runs go into `out` with `jobs` workers (0: one per core) and
+/// the companion files are written as `gearc sweep` writes them. `interrupt`, when set,
+/// ends the unfinished runs (recorded as failed, so a later sweep runs them again).
+pub fn sweep_with_args(
+    model: &Path,
+    args: &[String],
+    out: &Path,
+    jobs: usize,
+    interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+) -> Result<crate::sweep::run::Finished, SweepError> {
+    use clap::Parser;
+    let parsed = LibraryGrid::try_parse_from(args)
+        .map_err(|e| SweepError::Argument(e.to_string().trim().to_string()))?;
+    let mut plan = plan_of(model, &parsed.grid, None)?;
+    plan.sim.interrupt = interrupt;
+    let (jobs, _) = worker_count(jobs, false);
+    let opts = SweepOptions {
+        keep_series: parsed.grid.keep_series,
+        jobs,
+        allow_nonfinite: parsed.grid.settings.allow_nonfinite(),
+        size_limit: parsed
+            .grid
+            .settings
+            .size_limit()
+            .unwrap_or(DEFAULT_SIZE_LIMIT),
+    };
+    let finished = run_sweep(&plan, &opts, out, |_, _| {})?;
+    write_companions(out, &finished.columns, &finished.rows, &finished.record)
+        .map_err(|e| SweepError::Argument(format!("writing the companion files: {e}")))?;
+    Ok(finished)
+}
+
 /// The shard `--shard` asks for: `K/N`, or from the Slurm array task's environment.
 fn shard_of(spec: Option<&str>) -> Result<Option<(usize, usize)>, SweepError> {
     match spec {
@@ -217,7 +287,7 @@ fn status(dirs: &[PathBuf]) -> Outcome {
                 Outcome::Failure
             },
         ),
-        Err(e) => fail(&e),
+        Err(e) => fail_with(&e, Reporter { json: a.json }),
     }
 }
 
@@ -230,9 +300,10 @@ pub fn run(a: &SweepArgs) -> Outcome {
         eprintln!("error: gearc sweep needs a model and -o (or --status DIR...)");
         return Outcome::UserError;
     };
+    let report = Reporter { json: a.json };
     let plan = match shard_of(a.shard.as_deref()).and_then(|sh| plan_of(model, &a.grid, sh)) {
         Ok(p) => p,
-        Err(e) => return fail(&e),
+        Err(e) => return fail_with(&e, report),
     };
     let requested = if a.jobs == 0 {
         slurm_jobs(&|k| std::env::var(k).ok()).unwrap_or(0)
@@ -275,30 +346,46 @@ pub fn run(a: &SweepArgs) -> Outcome {
     }
     let finished = match finished {
         Ok(f) => f,
-        Err(e) => return fail(&e),
+        Err(e) => return fail_with(&e, report),
     };
     let wall = started.elapsed().as_secs_f64();
     if let Err(e) = write_companions(out, &finished.columns, &finished.rows, &finished.record) {
         eprintln!("warning: {e}");
     }
-    let report = &finished.report;
+    let counts = &finished.report;
+    let outcome = if counts.failed > 0 {
+        eprintln!("some runs failed: see the `status` and `error` columns of results.csv");
+        Outcome::Failure
+    } else {
+        Outcome::Success
+    };
+    if a.json {
+        let fields = serde_json::json!({
+            "out": out.display().to_string(),
+            "total": counts.total,
+            "completed": counts.completed,
+            "skipped": counts.skipped,
+            "failed": counts.failed,
+            "wall_time": wall,
+            "files": ["results.csv", "results.arrow", "results.parquet", "sweep.json"]
+                .iter()
+                .filter(|f| out.join(f).exists())
+                .collect::<Vec<_>>(),
+            "columns": finished.columns,
+            "units": finished.record.units,
+        });
+        return Reporter::success("sweep", fields, outcome);
+    }
     let text = format!(
         "{} runs: {} done now, {} already in the table, {} failed; {:.1} s wall; results in {}\n",
-        report.total,
-        report.completed,
-        report.skipped,
-        report.failed,
+        counts.total,
+        counts.completed,
+        counts.skipped,
+        counts.failed,
         wall,
         out.join("results.csv").display()
     );
-    if let Err(o) = emit(&text) {
-        return o;
-    }
-    if report.failed > 0 {
-        eprintln!("some runs failed: see the `status` and `error` columns of results.csv");
-        return Outcome::Failure;
-    }
-    Outcome::Success
+    emit_then(&text, outcome)
 }
 
 /// Runs `gearc merge`.
@@ -307,6 +394,15 @@ pub fn merge(a: &MergeArgs) -> Outcome {
         Ok(r) => {
             for w in &r.warnings {
                 eprintln!("warning: {w}");
+            }
+            if a.json {
+                let fields = serde_json::json!({
+                    "out": a.out.display().to_string(),
+                    "runs": r.runs,
+                    "duplicates": r.duplicates,
+                    "warnings": r.warnings,
+                });
+                return Reporter::success("merge", fields, Outcome::Success);
             }
             emit_then(
                 &format!(
@@ -318,6 +414,6 @@ pub fn merge(a: &MergeArgs) -> Outcome {
                 Outcome::Success,
             )
         }
-        Err(e) => fail(&e),
+        Err(e) => fail_with(&e, Reporter { json: a.json }),
     }
 }

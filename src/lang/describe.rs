@@ -1,4 +1,5 @@
-//! `gearc check`: a readable listing of an instance model, and its JSON form.
+//! `gearc check`: a readable listing of an instance model (its JSON form is in
+//! `describe_json`).
 
 use super::elab::fmt_num;
 use crate::model::{
@@ -8,7 +9,7 @@ use crate::model::{
 use std::fmt::Write;
 
 /// Where a body's speed comes from, for the listing.
-fn speed_from(s: &SpeedFrom) -> String {
+pub(super) fn speed_from(s: &SpeedFrom) -> String {
     match s {
         SpeedFrom::Stated => "stated".into(),
         SpeedFrom::Derived { via, from } => format!("derived from `{from}` through {via}"),
@@ -165,12 +166,8 @@ pub fn describe(m: &InstanceModel) -> String {
     s
 }
 
-/// The model as pretty-printed JSON.
-pub fn describe_json(m: &InstanceModel) -> String {
-    serde_json::to_string_pretty(m).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
-}
 
-fn dofs(d: Dofs) -> String {
+pub(super) fn dofs(d: Dofs) -> String {
     let mut v = Vec::new();
     if d.x {
         v.push("x");
@@ -185,7 +182,7 @@ fn dofs(d: Dofs) -> String {
 }
 
 /// An expression as source-like text.
-fn expr(m: &InstanceModel, e: &Expr) -> String {
+pub(super) fn expr(m: &InstanceModel, e: &Expr) -> String {
     match e {
         Expr::Const(v) => fmt_num(*v),
         Expr::Time => "time".into(),
@@ -234,7 +231,7 @@ fn describe_element(s: &mut String, m: &InstanceModel, el: &UserElement) {
     }
 }
 
-fn anchor_name(m: &InstanceModel, a: Anchor) -> String {
+pub(super) fn anchor_name(m: &InstanceModel, a: Anchor) -> String {
     match a {
         Anchor::Ground => "ground".to_string(),
         Anchor::Frame(f) => m.frames[f].name.clone(),

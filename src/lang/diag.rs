@@ -259,6 +259,46 @@ impl Sources {
     }
 }
 
+/// A diagnostic as plain values, for `--json` and embeddings: its code, headline and
+/// place (the file as messages name it, 1-based line and column; `None` when the
+/// diagnostic has no location).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Located {
+    /// Stable code, see [`codes`].
+    pub code: String,
+    /// The headline.
+    pub message: String,
+    /// The file, as messages name it.
+    pub file: Option<String>,
+    /// 1-based line.
+    pub line: Option<usize>,
+    /// 1-based column (in characters).
+    pub column: Option<usize>,
+}
+
+impl Located {
+    /// The plain values of `d`, its file named from `sources`.
+    pub fn of(d: &Diagnostic, sources: &Sources) -> Located {
+        let span = d.span.as_ref();
+        Located {
+            code: d.code.to_string(),
+            message: d.message.clone(),
+            file: span.and_then(|s| sources.files.get(s.file).map(|f| f.name.clone())),
+            line: span.map(|s| s.line),
+            column: span.map(|s| s.col),
+        }
+    }
+
+    /// The first error among `diags` (else the first diagnostic), as plain values.
+    pub fn first_error(diags: &[Diagnostic], sources: &Sources) -> Option<Located> {
+        diags
+            .iter()
+            .find(|d| d.is_error())
+            .or_else(|| diags.first())
+            .map(|d| Located::of(d, sources))
+    }
+}
+
 /// Renders diagnostics as plain text (no colour), in order.
 pub fn render(diags: &[Diagnostic], sources: &Sources) -> String {
     let mut out = String::new();

@@ -6,14 +6,16 @@
 //! The language is documented in `docs/language.md`.
 
 mod describe;
+mod describe_json;
 pub mod diag;
 mod elab;
 pub mod parser;
 pub mod syntax;
 pub mod units;
 
-pub use describe::{describe, describe_json};
-pub use diag::{render, Diagnostic, Severity, Sources};
+pub use describe::describe;
+pub use describe_json::{describe_json, describe_value};
+pub use diag::{render, Diagnostic, Located, Severity, Sources};
 
 use crate::mesh_stiffness::StiffnessCache;
 use crate::model::InstanceModel;

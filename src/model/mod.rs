@@ -67,6 +67,8 @@ pub struct InstanceModel {
     pub parameters: Vec<ParameterValue>,
     /// The case chosen (`--case`), if any.
     pub case: Option<String>,
+    /// Every case the model file declares, in order.
+    pub cases: Vec<String>,
     /// Simulation defaults the model file states (CLI flags override them).
     pub simulation: SimulationDefaults,
 }

@@ -1,5 +1,6 @@
-//! Time series as Arrow IPC files (the "Feather v2" format read by pandas, polars, R):
-//! one non-nullable Float64 field per column, its unit in the field metadata under `unit`.
+//! Time series as Arrow IPC files (the "Feather v2" format read by pandas, polars, R)
+//! and Parquet files: one non-nullable Float64 field per column, its unit in the field
+//! metadata under `unit`.
 
 use std::collections::HashMap;
 use std::fs::File;
@@ -8,19 +9,15 @@ use std::sync::Arc;
 
 use arrow_array::{Array, ArrayRef, Float64Array, RecordBatch};
 use arrow_ipc::reader::FileReader;
-use arrow_ipc::writer::FileWriter;
 use arrow_schema::{DataType, Field, Schema};
 
-use super::{check_columns, io_error, write_atomically, Column, OutputError};
+use super::parquet_file::{write_ipc, write_parquet};
+use super::{check_columns, io_error, Column, OutputError, UNIT_KEY};
 
-/// Field-metadata key holding a column's unit.
-const UNIT_KEY: &str = "unit";
-
-/// Writes `columns` (equal lengths, distinct names) to `path` as an Arrow IPC file: one
-/// record batch of non-nullable Float64 fields named after the columns, each with metadata
-/// `{"unit": <unit>}`.
-pub fn write_arrow_ipc(path: impl AsRef<Path>, columns: &[Column]) -> Result<(), OutputError> {
-    let path = path.as_ref();
+/// The record batch of a time series: one non-nullable Float64 field per column, named
+/// after it, with metadata `{"unit": <unit>}`; shared by the Arrow IPC and Parquet files
+/// (`path`, the file it is for, names it in an error).
+pub(super) fn series_batch(path: &Path, columns: &[Column]) -> Result<RecordBatch, OutputError> {
     check_columns(columns)?;
     let schema = Arc::new(Schema::new(
         columns
@@ -35,19 +32,28 @@ pub fn write_arrow_ipc(path: impl AsRef<Path>, columns: &[Column]) -> Result<(),
         .iter()
         .map(|c| Arc::new(Float64Array::from(c.values.clone())) as ArrayRef)
         .collect();
-    write_atomically(path, |file, tmp| {
-        let arrow_error = |source| OutputError::Arrow {
-            path: tmp.to_path_buf(),
-            source,
-        };
-        let batch = RecordBatch::try_new(schema.clone(), arrays).map_err(arrow_error)?;
-        let mut w = FileWriter::try_new_buffered(file, &schema).map_err(arrow_error)?;
-        w.write(&batch).map_err(arrow_error)?;
-        w.into_inner()
-            .map_err(arrow_error)?
-            .into_inner()
-            .map_err(|e| io_error(tmp)(e.into_error()))
+    RecordBatch::try_new(schema, arrays).map_err(|source| OutputError::Arrow {
+        path: path.to_path_buf(),
+        source,
     })
+}
+
+/// Writes `columns` (equal lengths, distinct names) to `path` as an Arrow IPC file: one
+/// record batch of non-nullable Float64 fields named after the columns, each with metadata
+/// `{"unit": <unit>}`.
+pub fn write_arrow_ipc(path: impl AsRef<Path>, columns: &[Column]) -> Result<(), OutputError> {
+    let path = path.as_ref();
+    write_ipc(path, &series_batch(path, columns)?)
+}
+
+/// Writes `columns` to `path` as a Parquet file with the same fields, types and unit
+/// metadata as [`write_arrow_ipc`]'s.
+pub fn write_series_parquet(
+    path: impl AsRef<Path>,
+    columns: &[Column],
+) -> Result<(), OutputError> {
+    let path = path.as_ref();
+    write_parquet(path, &series_batch(path, columns)?)
 }
 
 /// Reads an Arrow IPC file of Float64 fields (e.g. one written by [`write_arrow_ipc`]) back

@@ -1,19 +1,21 @@
-//! Writers for time series and tables: CSV and Arrow IPC.
+//! Writers for time series and tables: CSV, Arrow IPC and Parquet.
 //!
 //! * [`write_csv`] / [`read_csv`] and [`write_arrow_ipc`] / [`read_arrow_ipc`]: whole
 //!   time series as named, unit-carrying [`Column`]s. Values round-trip exactly through both
 //!   formats (CSV uses the shortest decimal form that parses back to the same `f64`). Each
 //!   writer produces its file under a temporary name and renames it into place, so a file at
-//!   `path` is always complete.
+//!   `path` is always complete. [`write_series_parquet`] writes the same fields as Parquet.
 //! * [`ResultsTable`]: the append-only results table of a sweep, one row per run, safe to
-//!   resume after the process is killed; [`write_table_arrow`] writes its typed rows as
-//!   Arrow IPC.
+//!   resume after the process is killed; [`write_table_arrow`] and
+//!   [`write_table_parquet`] write its typed rows as Arrow IPC and Parquet.
 //! * [`Staging`]: a run's files written as a set, moved into place when complete.
 //! * [`FolderLock`]: a folder held by one writer at a time.
 
 mod arrow_file;
 mod csv_file;
+pub mod json;
 mod lock;
+mod parquet_file;
 mod results;
 mod staging;
 mod table_arrow;
@@ -21,12 +23,15 @@ mod table_arrow;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
-pub use arrow_file::{read_arrow_ipc, write_arrow_ipc};
+pub use arrow_file::{read_arrow_ipc, write_arrow_ipc, write_series_parquet};
 pub use csv_file::{read_csv, write_csv};
 pub use lock::{lock_holder, FolderLock, LockError, LOCK_FILE};
 pub use results::{ResultsTable, Row, Value};
 pub use staging::{Staging, StagingError, SUMMARY};
-pub use table_arrow::write_table_arrow;
+pub use table_arrow::{write_table_arrow, write_table_parquet, TEXT_COLUMNS};
+
+/// Field-metadata key holding a column's unit, in Arrow IPC and Parquet files alike.
+pub const UNIT_KEY: &str = "unit";
 
 /// One named column of numbers with its unit, e.g. `x_signal` in `m`.
 #[derive(Clone, Debug, PartialEq)]
@@ -76,6 +81,14 @@ pub enum OutputError {
         path: PathBuf,
         /// The cause.
         source: arrow_schema::ArrowError,
+    },
+    /// The Parquet writer failed on `path`.
+    #[error("Parquet error in {path}: {source}")]
+    Parquet {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: parquet::errors::ParquetError,
     },
     /// A file was readable but its content is not what this module writes.
     #[error("{path}: {message}")]
@@ -291,5 +304,32 @@ mod tests {
         let columns = sample();
         write_arrow_ipc(&path, &columns).unwrap();
         same(&read_arrow_ipc(&path).unwrap(), &columns);
+    }
+
+    #[test]
+    fn parquet_series_keeps_values_and_units() {
+        use arrow_array::{Array, Float64Array, RecordBatchReader};
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("series.parquet");
+        let columns = sample();
+        write_series_parquet(&path, &columns).unwrap();
+        let file = std::fs::File::open(&path).unwrap();
+        let r = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
+            .unwrap()
+            .build()
+            .unwrap();
+        let schema = r.schema();
+        let batch = r.into_iter().next().unwrap().unwrap();
+        let back: Vec<Column> = schema
+            .fields()
+            .iter()
+            .zip(batch.columns())
+            .map(|(f, a)| {
+                let a = a.as_any().downcast_ref::<Float64Array>().unwrap();
+                Column::new(f.name(), &f.metadata()[UNIT_KEY], a.values().to_vec())
+            })
+            .collect();
+        assert!(!schema.field(0).is_nullable());
+        same(&back, &columns);
     }
 }

@@ -42,18 +42,69 @@ pub enum PipelineError {
         /// What it is (`a directory`, `a FIFO`, ...).
         kind: &'static str,
     },
-    /// The language rejected the model; the diagnostics, rendered.
+    /// The language rejected the model; the diagnostics, rendered, and the first error.
     #[error("{0}")]
-    Load(String),
-    /// Assembly rejected the model; the located message, rendered.
+    Load(Rendered),
+    /// Assembly rejected the model; the located message, rendered, and as values.
     #[error("{0}")]
-    Assemble(String),
+    Assemble(Rendered),
     /// A run setting outside the sane range.
     #[error("error: {0}\n")]
     Settings(#[from] SettingsError),
     /// The run would need more memory or disk than allowed.
     #[error("error: {0}\n")]
     TooLarge(#[from] TooLarge),
+}
+
+/// Diagnostics rendered for people, with the first error as plain values for tools.
+#[derive(Clone, Debug)]
+pub struct Rendered {
+    /// The rendered text (ariadne, no colour).
+    pub text: String,
+    /// The first error's code, message and place.
+    pub first: Option<crate::lang::Located>,
+}
+
+impl Rendered {
+    /// Renders `diags` against `sources`.
+    pub fn new(diags: &[Diagnostic], sources: &Sources) -> Rendered {
+        Rendered {
+            text: lang::render(diags, sources),
+            first: crate::lang::Located::first_error(diags, sources),
+        }
+    }
+}
+
+impl std::fmt::Display for Rendered {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.text)
+    }
+}
+
+impl PipelineError {
+    /// The error as plain values: the model's first diagnostic (with its place), else a
+    /// code for the kind of failure (`E0006` for a path that is not a file, `settings`,
+    /// `too-large`) and the message.
+    pub fn located(&self) -> crate::lang::Located {
+        let plain = |code: &str| crate::lang::Located {
+            code: code.to_string(),
+            message: self.to_string().trim().trim_start_matches("error: ").to_string(),
+            file: None,
+            line: None,
+            column: None,
+        };
+        match self {
+            PipelineError::Load(r) | PipelineError::Assemble(r) => {
+                r.first.clone().unwrap_or_else(|| plain("model"))
+            }
+            PipelineError::NotAFile { path, .. } => crate::lang::Located {
+                file: Some(path.display().to_string()),
+                ..plain(crate::lang::diag::codes::CANNOT_READ)
+            },
+            PipelineError::Settings(_) => plain("settings"),
+            PipelineError::TooLarge(_) => plain("too-large"),
+        }
+    }
 }
 
 /// What a path is, when it is not a regular file; `None` for a regular file or a path
@@ -90,8 +141,8 @@ pub fn assemble_diagnostic(e: &crate::assemble::AssembleError) -> Diagnostic {
     Diagnostic::error(e.code(), e.message.clone()).at(&e.span, "declared here")
 }
 
-fn render_assemble_error(e: &crate::assemble::AssembleError, sources: &Sources) -> String {
-    lang::render(&[assemble_diagnostic(e)], sources)
+fn render_assemble_error(e: &crate::assemble::AssembleError, sources: &Sources) -> Rendered {
+    Rendered::new(&[assemble_diagnostic(e)], sources)
 }
 
 /// Loads and assembles a model file (a regular file: FIFOs and devices are refused
@@ -115,7 +166,7 @@ pub fn prepare_with(
     }
     let t0 = Instant::now();
     let loaded = lang::load_with(path, opts, cache)
-        .map_err(|f| PipelineError::Load(lang::render(&f.diagnostics, &f.sources)))?;
+        .map_err(|f| PipelineError::Load(Rendered::new(&f.diagnostics, &f.sources)))?;
     let load_time = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let system = assemble(&loaded.model)

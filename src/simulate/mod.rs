@@ -112,6 +112,10 @@ pub struct SimOptions {
     /// Stop a run whose response grows without bound ([`runaway`]); off only when the
     /// user asks to run on (`--allow-growth`).
     pub runaway_guard: bool,
+    /// A flag another thread sets to stop the run between two solver steps (Ctrl-C in
+    /// an embedding such as the Python package); the run then ends with
+    /// [`SimError::Interrupted`] and the output up to there.
+    pub interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl Default for SimOptions {
@@ -130,6 +134,7 @@ impl Default for SimOptions {
             linear_solver: LinearSolver::Structured,
             backend: crate::compile::Backend::Native,
             runaway_guard: true,
+            interrupt: None,
         }
     }
 }
@@ -188,6 +193,12 @@ pub enum SimError {
     /// The response grew without bound (the runaway guard stopped the run).
     #[error("{0}")]
     Runaway(runaway::Runaway),
+    /// [`SimOptions::interrupt`] was set.
+    #[error("interrupted at t = {t:.6} s")]
+    Interrupted {
+        /// Time reached.
+        t: f64,
+    },
 }
 
 /// The model as CVODE sees it: the compiled tapes plus the latched contact modes.
@@ -662,6 +673,12 @@ fn integrate<I: Integrator>(
         .runaway_guard
         .then(|| runaway::RunawayGuard::new(&model.coord_names, y0, opts.t_end));
     while k <= n_samples {
+        if let Some(flag) = &opts.interrupt {
+            if flag.load(std::sync::atomic::Ordering::Relaxed) {
+                result.error = Some(SimError::Interrupted { t: solver.time() });
+                break;
+            }
+        }
         let target = sample_time(k);
         if stop_set.is_none() {
             if let Some(&b) = bp.peek() {

@@ -56,6 +56,9 @@ pub struct Plan {
     pub sim: SimOptions,
     /// The outputs in the table, with their units.
     pub outputs: Vec<(String, String)>,
+    /// The SI unit of each parameter column whose values are all plain numbers (SI, as
+    /// `--set` reads them); a column with a value written with its unit holds text.
+    pub axis_units: Vec<(String, String)>,
     /// The outputs whose trends are plotted: the model's primary outputs in the table,
     /// else the table's first output.
     pub trend_outputs: Vec<String>,
@@ -75,7 +78,7 @@ fn is_argument_error(f: &crate::lang::Failed) -> bool {
 }
 
 fn load_error(f: &crate::lang::Failed) -> SweepError {
-    SweepError::Model(PipelineError::Load(crate::lang::render(
+    SweepError::Model(PipelineError::Load(crate::pipeline::Rendered::new(
         &f.diagnostics,
         &f.sources,
     )))
@@ -202,6 +205,14 @@ pub fn plan(req: &SweepRequest) -> Result<Plan, SweepError> {
         name: k.clone(),
         values: vec![v.clone()],
     }));
+    let axis_units = axes
+        .iter()
+        .filter(|a| a.values.iter().all(|v| v.trim().parse::<f64>().is_ok()))
+        .filter_map(|a| {
+            let p = base_model.parameters.iter().find(|p| p.path == a.name)?;
+            Some((a.name.clone(), p.unit.clone()))
+        })
+        .collect();
     let grid_runs = whole.len();
     let hash = grid_hash(&whole);
     let runs = match req.shard {
@@ -217,6 +228,7 @@ pub fn plan(req: &SweepRequest) -> Result<Plan, SweepError> {
         axes,
         sim,
         outputs,
+        axis_units,
         trend_outputs,
         stiffness,
     })

@@ -1,5 +1,6 @@
 //! The files written beside a results table, from its typed rows in memory (never by
-//! reading `results.csv` back): `results.arrow` (every column, typed, with units) and
+//! reading `results.csv` back): `results.arrow` and `results.parquet` (every column,
+//! typed, with units: the same record batch in both) and
 //! `trends/` (RMS, kurtosis and f_m amplitude of each trend output against the trend
 //! axis, one line per case, over the ok runs).
 
@@ -11,7 +12,7 @@ use std::path::Path;
 /// Why the companion files could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
-    /// `results.arrow`.
+    /// `results.arrow` or `results.parquet`.
     #[error(transparent)]
     Arrow(#[from] crate::output::OutputError),
     /// A trend plot or its folder.
@@ -53,7 +54,7 @@ pub fn latest_rows(rows: &[Row]) -> Vec<Row> {
     out
 }
 
-/// Writes `results.arrow` and `trends/` into `dir`.
+/// Writes `results.arrow`, `results.parquet` and `trends/` into `dir`.
 pub fn write_companions(
     dir: &Path,
     columns: &[String],
@@ -63,7 +64,8 @@ pub fn write_companions(
     let rows = latest_rows(rows);
     if !rows.is_empty() {
         let unit = |c: &str| record.units.get(c).cloned().unwrap_or_default();
-        crate::output::write_table_arrow(dir.join("results.arrow"), columns, unit, &rows)?;
+        crate::output::write_table_arrow(dir.join("results.arrow"), columns, &unit, &rows)?;
+        crate::output::write_table_parquet(dir.join("results.parquet"), columns, unit, &rows)?;
     }
     let Some(axis) = &record.trend_axis else {
         return Ok(());

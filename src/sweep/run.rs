@@ -82,7 +82,7 @@ pub fn columns(axes: &[Axis], outputs: &[String]) -> Vec<String> {
 /// The unit of each column of a plan's table (empty for text, counts and parameters
 /// given as text).
 fn units(plan: &Plan) -> BTreeMap<String, String> {
-    let mut u = BTreeMap::new();
+    let mut u: BTreeMap<String, String> = plan.axis_units.iter().cloned().collect();
     for (c, unit) in [
         ("rtol", "1"),
         ("atol", ""),

@@ -58,6 +58,7 @@ impl<'s> Elab<'s> {
                 cases.push((name, *default, sets));
             }
         }
+        self.out.cases = cases.iter().map(|c| c.0.name.clone()).collect();
         let pick = match chosen {
             Some(c) => match cases.iter().find(|k| k.0.name == c) {
                 Some(k) => Some(k),
