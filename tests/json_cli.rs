@@ -53,7 +53,10 @@ fn check_json_is_plain_values_of_the_schema() {
     assert_eq!(v["frames"][0]["speed"]["kind"], "constant");
     assert_eq!(v["frames"][0]["speed"]["value"], 0.0);
     let body = &v["bodies"][0];
-    assert!(body["frame"].is_string() && body["dofs"].is_array(), "{body}");
+    assert!(
+        body["frame"].is_string() && body["dofs"].is_array(),
+        "{body}"
+    );
     let crack = v["parameters"]
         .as_array()
         .unwrap()
@@ -69,7 +72,11 @@ fn check_json_is_plain_values_of_the_schema() {
 fn model_errors_are_json_documents_with_their_place() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.gear");
-    std::fs::write(&bad, "param m = 2 kg\nbody b(mass = m, inertia = q, dofs = [x])\n").unwrap();
+    std::fs::write(
+        &bad,
+        "param m = 2 kg\nbody b(mass = m, inertia = q, dofs = [x])\n",
+    )
+    .unwrap();
     for command in ["check", "simulate", "stiffness"] {
         let o = gearc(&[command, bad.to_str().unwrap(), "--json"]);
         assert_eq!(o.status.code(), Some(1), "{command}");
@@ -152,7 +159,12 @@ fn simulate_json_and_its_parquet_file() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let v = document(&o);
     assert_eq!(v["command"], "simulate");
     let files: Vec<&str> = v["files"]
@@ -166,8 +178,7 @@ fn simulate_json_and_its_parquet_file() {
     assert_eq!(summary["t_end"], 0.005);
     assert!(summary["error"].is_null());
     let on_disk: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["outputs"], on_disk["outputs"]);
     let arrow = gearc::output::read_arrow_ipc(out.join("outputs.arrow")).unwrap();
     let parquet = parquet_fields(&out.join("outputs.parquet"));
@@ -195,9 +206,17 @@ fn sweep_and_merge_json_and_the_typed_results_table() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let v = document(&o);
-    assert_eq!((v["total"].as_u64(), v["failed"].as_u64()), (Some(2), Some(0)));
+    assert_eq!(
+        (v["total"].as_u64(), v["failed"].as_u64()),
+        (Some(2), Some(0))
+    );
     assert_eq!(v["units"]["x_signal.rms"], "m");
     let fields = parquet_fields(&out.join("results.parquet"));
     let field = |n: &str| fields.iter().find(|f| f.0 == n).cloned().unwrap();
@@ -205,7 +224,10 @@ fn sweep_and_merge_json_and_the_typed_results_table() {
     assert_eq!(field("case").1, "Utf8");
     assert_eq!(field("error").1, "Utf8");
     assert_eq!(field("status").1, "Dictionary(Int32, Utf8)");
-    assert_eq!(field("crack"), ("crack".into(), "Float64".into(), "1".into()));
+    assert_eq!(
+        field("crack"),
+        ("crack".into(), "Float64".into(), "1".into())
+    );
     assert_eq!(field("x_signal.rms").2, "m");
     assert_eq!(field("t_end").2, "s");
     let merged = dir.path().join("merged").join("results.csv");
@@ -216,9 +238,17 @@ fn sweep_and_merge_json_and_the_typed_results_table() {
         merged.to_str().unwrap(),
         "--json",
     ]);
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let v = document(&o);
-    assert_eq!((v["command"].as_str(), v["runs"].as_u64()), (Some("merge"), Some(2)));
+    assert_eq!(
+        (v["command"].as_str(), v["runs"].as_u64()),
+        (Some("merge"), Some(2))
+    );
     // The merged table reads its cells back from CSV (case `` and numbers as text):
     // its typed files have the sweep's types.
     let merged_fields = parquet_fields(&merged.with_file_name("results.parquet"));
@@ -242,7 +272,9 @@ fn stiffness_json_lists_the_tables() {
     let meshes = v["meshes"].as_array().unwrap();
     let model = document(&gearc(&["check", "models/uofa_stage2.gear", "--json"]));
     assert_eq!(meshes.len(), model["meshes"].as_array().unwrap().len());
-    assert!(meshes.iter().all(|m| m["unit"] == "N/m" && m["max"].as_f64() > m["min"].as_f64()));
+    assert!(meshes
+        .iter()
+        .all(|m| m["unit"] == "N/m" && m["max"].as_f64() > m["min"].as_f64()));
 }
 
 #[test]
@@ -252,14 +284,23 @@ fn a_moved_binary_still_finds_the_standard_library() {
     let dir = tempfile::tempdir().unwrap();
     let bin = dir.path().join("gearc");
     std::fs::copy(env!("CARGO_BIN_EXE_gearc"), &bin).unwrap();
-    std::fs::copy(root().join("examples/stage1.gear"), dir.path().join("m.gear")).unwrap();
+    std::fs::copy(
+        root().join("examples/stage1.gear"),
+        dir.path().join("m.gear"),
+    )
+    .unwrap();
     let o = Command::new(&bin)
         .args(["check", "m.gear", "--json", "--no-statics"])
         .current_dir(dir.path())
         .env_remove("GEARC_STDLIB")
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let v = document(&o);
     let files: Vec<&str> = v["files"]
         .as_array()
@@ -267,5 +308,8 @@ fn a_moved_binary_still_finds_the_standard_library() {
         .iter()
         .map(|f| f.as_str().unwrap())
         .collect();
-    assert!(files.iter().any(|f| f.ends_with("planetary.gear")), "{files:?}");
+    assert!(
+        files.iter().any(|f| f.ends_with("planetary.gear")),
+        "{files:?}"
+    );
 }

@@ -194,9 +194,8 @@ fn linear_model(
             })
         })?;
         let sources = loaded.sources;
-        gearc::linear::prepare::build(loaded.model).map_err(|e| {
-            Located::of(&gearc::pipeline::assemble_diagnostic(&e), &sources)
-        })
+        gearc::linear::prepare::build(loaded.model)
+            .map_err(|e| Located::of(&gearc::pipeline::assemble_diagnostic(&e), &sources))
     })?;
     built.map_err(|l| located_error(py, "ModelError", &l))
 }

@@ -51,7 +51,11 @@ impl Reporter {
 
     /// [`Reporter::fail`] for a message without a place: printed as `error: message`.
     pub fn fail_plain(&self, code: &str, message: &str, outcome: Outcome) -> Outcome {
-        self.fail(&plain(code, message), &format!("error: {message}\n"), outcome)
+        self.fail(
+            &plain(code, message),
+            &format!("error: {message}\n"),
+            outcome,
+        )
     }
 
     /// A pipeline error (rendered diagnostics on stderr), exit 1.

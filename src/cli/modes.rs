@@ -77,17 +77,20 @@ pub fn modes_json(lin: &LinearSystem, analysis: &ModalAnalysis) -> Value {
             })
         })
         .collect();
-    crate::output::json::document("modes", json!({
-        "coordinates": lin.coordinates,
-        "modes": modes,
-        "damped_eigenvalues": analysis.damped_eigenvalues,
-        "stiffness_asymmetry": lin.stiffness_asymmetry,
-        "tolerances": {
-            "zero": crate::linear::modes::ZERO_TOLERANCE,
-            "multiplicity": crate::linear::modes::MULTIPLICITY_TOLERANCE,
-            "shape": crate::linear::classify::SHAPE_TOLERANCE,
-        },
-    }))
+    crate::output::json::document(
+        "modes",
+        json!({
+            "coordinates": lin.coordinates,
+            "modes": modes,
+            "damped_eigenvalues": analysis.damped_eigenvalues,
+            "stiffness_asymmetry": lin.stiffness_asymmetry,
+            "tolerances": {
+                "zero": crate::linear::modes::ZERO_TOLERANCE,
+                "multiplicity": crate::linear::modes::MULTIPLICITY_TOLERANCE,
+                "shape": crate::linear::classify::SHAPE_TOLERANCE,
+            },
+        }),
+    )
 }
 
 fn matrix_json(m: &DMatrix<f64>) -> Value {

@@ -6,8 +6,8 @@
 use super::json::Reporter;
 use super::Outcome;
 use crate::regress::{Reference, RegressError, RegressOptions, Regression, Val};
-use serde_json::{json, Value};
 use clap::Args;
+use serde_json::{json, Value};
 use std::path::PathBuf;
 
 /// Arguments of `gearc regress`.

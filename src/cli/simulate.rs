@@ -340,8 +340,7 @@ fn base_options(a: &SimulateArgs) -> SimOptions {
 /// The content of `summary.json` but its `files` list: the run's summary and its first
 /// non-finite sample (null when none); the Python package's `Run.summary`.
 pub fn summary_value(run: &crate::pipeline::Run) -> Result<serde_json::Value, String> {
-    let mut value =
-        serde_json::to_value(&run.summary).map_err(|e| format!("summary.json: {e}"))?;
+    let mut value = serde_json::to_value(&run.summary).map_err(|e| format!("summary.json: {e}"))?;
     if let Some(obj) = value.as_object_mut() {
         obj.insert(
             "nonfinite".into(),
@@ -414,8 +413,8 @@ fn prepare_run(
         }
     };
     // The model is loaded once: its simulation block and case come with it.
-    let prepared = crate::pipeline::prepare(&a.model.model, &opts)
-        .map_err(|e| report.fail_pipeline(&e))?;
+    let prepared =
+        crate::pipeline::prepare(&a.model.model, &opts).map_err(|e| report.fail_pipeline(&e))?;
     if !prepared.warnings.is_empty() {
         eprint!("{}", prepared.warnings);
     }

@@ -19,21 +19,24 @@ pub struct StabilityArgs {
 
 /// The `--json` document (the schema of docs/modes.md).
 pub fn stability_json(f: &Floquet) -> Value {
-    crate::output::json::document("stability", json!({
-        "period_s": f.period.seconds,
-        "commensurate": f.period.commensurate,
-        "mesh_periods_s": f.period.mesh_periods,
-        "multipliers": f.multipliers,
-        "rigid_multipliers": f.rigid,
-        "exponents_per_s": f.exponents,
-        "max_exponent_per_s": f.max_exponent_per_s,
-        "tolerance_per_s": f.tolerance_per_s,
-        "stable": f.stable(),
-        "verdict": f.verdict(),
-        "growth_shape": f.growth_shape,
-        "dominant_frequency_hz": f.dominant_frequency_hz,
-        "steps_per_period": f.steps,
-    }))
+    crate::output::json::document(
+        "stability",
+        json!({
+            "period_s": f.period.seconds,
+            "commensurate": f.period.commensurate,
+            "mesh_periods_s": f.period.mesh_periods,
+            "multipliers": f.multipliers,
+            "rigid_multipliers": f.rigid,
+            "exponents_per_s": f.exponents,
+            "max_exponent_per_s": f.max_exponent_per_s,
+            "tolerance_per_s": f.tolerance_per_s,
+            "stable": f.stable(),
+            "verdict": f.verdict(),
+            "growth_shape": f.growth_shape,
+            "dominant_frequency_hz": f.dominant_frequency_hz,
+            "steps_per_period": f.steps,
+        }),
+    )
 }
 
 fn print_report(lin: &LinearSystem, f: &Floquet) {

@@ -4,9 +4,9 @@
 
 use super::json::{plain, Reporter};
 use super::simulate::SettingsArgs;
-use crate::lang::Located;
 use super::{emit, emit_then, quantity, Outcome};
 use crate::cluster::slurm::{is_slurm_spec, resolve_shard, slurm_jobs};
+use crate::lang::Located;
 use crate::pipeline::{worker_count, DEFAULT_SIZE_LIMIT};
 use crate::simulate::SimOptions;
 use crate::sweep::plan::SweepRequest;
@@ -258,8 +258,10 @@ pub fn sweep_with_args(
             .unwrap_or(DEFAULT_SIZE_LIMIT),
     };
     let finished = run_sweep(&plan, &opts, out, |_, _| {})?;
-    write_companions(out, &finished.columns, &finished.rows, &finished.record)
-        .map_err(|e| SweepError::Argument(format!("writing the companion files: {e}")))?;
+    // As for `gearc sweep`: the table is the result; its companions are a convenience.
+    if let Err(e) = write_companions(out, &finished.columns, &finished.rows, &finished.record) {
+        eprintln!("warning: {e}");
+    }
     Ok(finished)
 }
 

@@ -166,7 +166,6 @@ pub fn describe(m: &InstanceModel) -> String {
     s
 }
 
-
 pub(super) fn dofs(d: Dofs) -> String {
     let mut v = Vec::new();
     if d.x {

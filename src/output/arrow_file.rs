@@ -48,10 +48,7 @@ pub fn write_arrow_ipc(path: impl AsRef<Path>, columns: &[Column]) -> Result<(),
 
 /// Writes `columns` to `path` as a Parquet file with the same fields, types and unit
 /// metadata as [`write_arrow_ipc`]'s.
-pub fn write_series_parquet(
-    path: impl AsRef<Path>,
-    columns: &[Column],
-) -> Result<(), OutputError> {
+pub fn write_series_parquet(path: impl AsRef<Path>, columns: &[Column]) -> Result<(), OutputError> {
     let path = path.as_ref();
     write_parquet(path, &series_batch(path, columns)?)
 }

@@ -37,9 +37,14 @@ fn column_array(name: &str, cells: &[Option<&Value>]) -> (DataType, ArrayRef) {
         .iter()
         .all(|v| matches!(v, None | Some(Value::Number(_))));
     if name == CATEGORY_COLUMN {
-        let values: DictionaryArray<Int32Type> =
-            cells.iter().map(|v| text_of(*v)).collect::<Vec<_>>().iter().map(Option::as_deref).collect();
-        let data_type = values.data_type().clone();
+        let values: DictionaryArray<Int32Type> = cells
+            .iter()
+            .map(|v| text_of(*v))
+            .collect::<Vec<_>>()
+            .iter()
+            .map(Option::as_deref)
+            .collect();
+        let data_type = DataType::Dictionary(Box::new(DataType::Int32), Box::new(DataType::Utf8));
         (data_type, Arc::new(values))
     } else if TEXT_COLUMNS.contains(&name) || !numeric {
         let values: Vec<Option<String>> = cells
@@ -194,11 +199,15 @@ mod tests {
             .as_any()
             .downcast_ref::<DictionaryArray<Int32Type>>()
             .unwrap();
+        let names = status
+            .values()
+            .as_any()
+            .downcast_ref::<StringArray>()
+            .unwrap();
         let status: Vec<&str> = status
-            .downcast_dict::<StringArray>()
-            .unwrap()
-            .into_iter()
-            .map(Option::unwrap)
+            .keys()
+            .iter()
+            .map(|k| names.value(k.unwrap() as usize))
             .collect();
         assert_eq!(status, ["ok", "failed"]);
         assert!(batch.column(5).is_null(1));

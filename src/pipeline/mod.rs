@@ -88,7 +88,11 @@ impl PipelineError {
     pub fn located(&self) -> crate::lang::Located {
         let plain = |code: &str| crate::lang::Located {
             code: code.to_string(),
-            message: self.to_string().trim().trim_start_matches("error: ").to_string(),
+            message: self
+                .to_string()
+                .trim()
+                .trim_start_matches("error: ")
+                .to_string(),
             file: None,
             line: None,
             column: None,
