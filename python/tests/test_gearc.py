@@ -166,9 +166,12 @@ def test_sweep_equals_the_cli(tmp_path):
         "--quiet")
     theirs = pd.read_parquet(out / "results.parquet")
     assert list(ours.columns) == list(theirs.columns)
+    # Rows are in the order the runs finished: compare them by key.
+    ours = ours.sort_values("key", ignore_index=True)
+    theirs = theirs.sort_values("key", ignore_index=True)
+    assert list(ours["key"]) == list(theirs["key"])
     measured = [c for c in ours.columns if "." in c] + ["steps"]
     pd.testing.assert_frame_equal(ours[measured], theirs[measured])
-    assert list(ours["key"]) == list(theirs["key"])
 
 
 def test_modes_equal_the_cli():

@@ -4,7 +4,7 @@
 
 use super::json::{plain, Reporter};
 use super::simulate::SettingsArgs;
-use super::{emit, emit_then, quantity, Outcome};
+use super::{emit_then, quantity, Outcome};
 use crate::cluster::slurm::{is_slurm_spec, resolve_shard, slurm_jobs};
 use crate::lang::Located;
 use crate::pipeline::{worker_count, DEFAULT_SIZE_LIMIT};
@@ -289,7 +289,7 @@ fn status(dirs: &[PathBuf]) -> Outcome {
                 Outcome::Failure
             },
         ),
-        Err(e) => fail_with(&e, Reporter { json: a.json }),
+        Err(e) => fail(&e),
     }
 }
 
@@ -362,6 +362,10 @@ pub fn run(a: &SweepArgs) -> Outcome {
         Outcome::Success
     };
     if a.json {
+        let files: Vec<&str> = ["results.csv", "results.arrow", "results.parquet", "sweep.json"]
+            .into_iter()
+            .filter(|f| out.join(f).exists())
+            .collect();
         let fields = serde_json::json!({
             "out": out.display().to_string(),
             "total": counts.total,
@@ -369,10 +373,7 @@ pub fn run(a: &SweepArgs) -> Outcome {
             "skipped": counts.skipped,
             "failed": counts.failed,
             "wall_time": wall,
-            "files": ["results.csv", "results.arrow", "results.parquet", "sweep.json"]
-                .iter()
-                .filter(|f| out.join(f).exists())
-                .collect::<Vec<_>>(),
+            "files": files,
             "columns": finished.columns,
             "units": finished.record.units,
         });
