@@ -362,10 +362,15 @@ pub fn run(a: &SweepArgs) -> Outcome {
         Outcome::Success
     };
     if a.json {
-        let files: Vec<&str> = ["results.csv", "results.arrow", "results.parquet", "sweep.json"]
-            .into_iter()
-            .filter(|f| out.join(f).exists())
-            .collect();
+        let files: Vec<&str> = [
+            "results.csv",
+            "results.arrow",
+            "results.parquet",
+            "sweep.json",
+        ]
+        .into_iter()
+        .filter(|f| out.join(f).exists())
+        .collect();
         let fields = serde_json::json!({
             "out": out.display().to_string(),
             "total": counts.total,

@@ -44,10 +44,10 @@ pub enum PipelineError {
     },
     /// The language rejected the model; the diagnostics, rendered, and the first error.
     #[error("{0}")]
-    Load(Rendered),
+    Load(Box<Rendered>),
     /// Assembly rejected the model; the located message, rendered, and as values.
     #[error("{0}")]
-    Assemble(Rendered),
+    Assemble(Box<Rendered>),
     /// A run setting outside the sane range.
     #[error("error: {0}\n")]
     Settings(#[from] SettingsError),
@@ -145,8 +145,8 @@ pub fn assemble_diagnostic(e: &crate::assemble::AssembleError) -> Diagnostic {
     Diagnostic::error(e.code(), e.message.clone()).at(&e.span, "declared here")
 }
 
-fn render_assemble_error(e: &crate::assemble::AssembleError, sources: &Sources) -> Rendered {
-    Rendered::new(&[assemble_diagnostic(e)], sources)
+fn render_assemble_error(e: &crate::assemble::AssembleError, sources: &Sources) -> Box<Rendered> {
+    Box::new(Rendered::new(&[assemble_diagnostic(e)], sources))
 }
 
 /// Loads and assembles a model file (a regular file: FIFOs and devices are refused
@@ -170,7 +170,7 @@ pub fn prepare_with(
     }
     let t0 = Instant::now();
     let loaded = lang::load_with(path, opts, cache)
-        .map_err(|f| PipelineError::Load(Rendered::new(&f.diagnostics, &f.sources)))?;
+        .map_err(|f| PipelineError::Load(Box::new(Rendered::new(&f.diagnostics, &f.sources))))?;
     let load_time = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let system = assemble(&loaded.model)

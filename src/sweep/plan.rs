@@ -78,9 +78,8 @@ fn is_argument_error(f: &crate::lang::Failed) -> bool {
 }
 
 fn load_error(f: &crate::lang::Failed) -> SweepError {
-    SweepError::Model(PipelineError::Load(crate::pipeline::Rendered::new(
-        &f.diagnostics,
-        &f.sources,
+    SweepError::Model(PipelineError::Load(Box::new(
+        crate::pipeline::Rendered::new(&f.diagnostics, &f.sources),
     )))
 }
 

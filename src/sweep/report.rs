@@ -64,7 +64,7 @@ pub fn write_companions(
     let rows = latest_rows(rows);
     if !rows.is_empty() {
         let unit = |c: &str| record.units.get(c).cloned().unwrap_or_default();
-        crate::output::write_table_arrow(dir.join("results.arrow"), columns, &unit, &rows)?;
+        crate::output::write_table_arrow(dir.join("results.arrow"), columns, unit, &rows)?;
         crate::output::write_table_parquet(dir.join("results.parquet"), columns, unit, &rows)?;
     }
     let Some(axis) = &record.trend_axis else {
