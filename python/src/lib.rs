@@ -8,6 +8,10 @@
 //! thread polls Python's signal handlers: Ctrl-C sets the run's interrupt flag (the
 //! solver stops between two steps) and raises `KeyboardInterrupt` once it has stopped.
 
+// PyO3 0.22's `#[pyfunction]` expansion converts each `PyResult`'s error into itself,
+// which clippy reports at every function's return type.
+#![allow(clippy::useless_conversion)]
+
 use gearc::lang::{LoadOptions, Located};
 use gearc::pipeline::{PipelineError, RunSettings, DEFAULT_SIZE_LIMIT};
 use gearc::simulate::{Init, SimOptions};
