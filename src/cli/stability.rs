@@ -33,22 +33,25 @@ pub struct StabilityArgs {
 
 /// The `--json` document (the schema of docs/modes.md).
 pub fn stability_json(f: &Floquet) -> Value {
-    json!({
-        "period_s": f.period.seconds,
-        "commensurate": f.period.commensurate,
-        "mesh_periods_s": f.period.mesh_periods,
-        "multipliers": f.multipliers,
-        "rigid_multipliers": f.rigid,
-        "exponents_per_s": f.exponents,
-        "max_exponent_per_s": f.max_exponent_per_s,
-        "undeflated_max_exponent_per_s": f.undeflated_max_exponent_per_s,
-        "tolerance_per_s": f.tolerance_per_s,
-        "stable": f.stable(),
-        "verdict": f.verdict(),
-        "growth_shape": f.growth_shape,
-        "dominant_frequency_hz": f.dominant_frequency_hz,
-        "steps_per_period": f.steps,
-    })
+    crate::output::json::document(
+        "stability",
+        json!({
+            "period_s": f.period.seconds,
+            "commensurate": f.period.commensurate,
+            "mesh_periods_s": f.period.mesh_periods,
+            "multipliers": f.multipliers,
+            "rigid_multipliers": f.rigid,
+            "exponents_per_s": f.exponents,
+            "max_exponent_per_s": f.max_exponent_per_s,
+            "undeflated_max_exponent_per_s": f.undeflated_max_exponent_per_s,
+            "tolerance_per_s": f.tolerance_per_s,
+            "stable": f.stable(),
+            "verdict": f.verdict(),
+            "growth_shape": f.growth_shape,
+            "dominant_frequency_hz": f.dominant_frequency_hz,
+            "steps_per_period": f.steps,
+        }),
+    )
 }
 
 fn print_report(lin: &LinearSystem, f: &Floquet) {
@@ -152,7 +155,10 @@ fn run_chart(a: &StabilityArgs, opts: &crate::lang::LoadOptions) -> Outcome {
     let failed = points.iter().filter(|p| p.error.is_some()).count();
     if a.json {
         return super::emit_then(
-            &format!("{}\n", chart::chart_json(&axes, &points)),
+            &format!(
+                "{}\n",
+                crate::output::json::document("stability", chart::chart_json(&axes, &points))
+            ),
             if failed > 0 {
                 Outcome::Failure
             } else {

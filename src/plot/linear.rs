@@ -119,11 +119,11 @@ impl Figure for MapFigure<'_, '_> {
             }
         }
         let legend = [
+            (shade(top, m.tolerance, top), "growing".to_string()),
             (
-                shade(top, m.tolerance, top),
-                format!("growing (max {top:.3e} 1/s)"),
+                shade(-top, m.tolerance, top),
+                format!("decaying (darkest: |exponent| {top:.3e} 1/s)"),
             ),
-            (shade(-top, m.tolerance, top), "decaying".to_string()),
             (WHITE, "neutral".to_string()),
             (RGBColor(170, 170, 170), "analysis failed".to_string()),
         ];

@@ -130,6 +130,10 @@ pub struct SimOptions {
     pub runaway_guard: bool,
     /// What the integrator keeps across a table jump.
     pub jump_restart: JumpRestart,
+    /// A flag another thread sets to stop the run between two solver steps (Ctrl-C in
+    /// an embedding such as the Python package); the run then ends with
+    /// [`SimError::Interrupted`] and the output up to there.
+    pub interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl Default for SimOptions {
@@ -149,6 +153,7 @@ impl Default for SimOptions {
             backend: crate::compile::Backend::Native,
             runaway_guard: true,
             jump_restart: JumpRestart::Cold,
+            interrupt: None,
         }
     }
 }
@@ -207,6 +212,12 @@ pub enum SimError {
     /// The response grew without bound (the runaway guard stopped the run).
     #[error("{0}")]
     Runaway(runaway::Runaway),
+    /// [`SimOptions::interrupt`] was set.
+    #[error("interrupted at t = {t:.6} s")]
+    Interrupted {
+        /// Time reached.
+        t: f64,
+    },
 }
 
 /// The model as CVODE sees it: the compiled tapes plus the latched contact modes.
@@ -692,6 +703,12 @@ fn integrate<I: Integrator>(
         .runaway_guard
         .then(|| runaway::RunawayGuard::new(&model.coord_names, y0, opts.t_end));
     while k <= n_samples {
+        if let Some(flag) = &opts.interrupt {
+            if flag.load(std::sync::atomic::Ordering::Relaxed) {
+                result.error = Some(SimError::Interrupted { t: solver.time() });
+                break;
+            }
+        }
         let target = sample_time(k);
         if stop_set.is_none() {
             if let Some(&b) = bp.peek() {
