@@ -178,7 +178,7 @@ fn describe_lists_the_spur_pair() {
     .unwrap();
     insta::assert_snapshot!("describe_spur_pair", describe(&l.model));
     let json = gearc::lang::describe_json(&l.model);
-    assert!(json.contains("\"name\": \"spur_pair\""));
+    assert!(json.contains("\"model\": \"spur_pair\""), "{json}");
 }
 
 #[test]

@@ -226,7 +226,7 @@ impl Figure for ShapeFigure<'_> {
         };
         for (i, b) in self.bodies.iter().enumerate() {
             let colour = PALETTE[i % PALETTE.len()];
-            let ring: Vec<(f64, f64)> = (0..=72)
+            let outline: Vec<(f64, f64)> = (0..=72)
                 .map(|k| {
                     let a = k as f64 * std::f64::consts::TAU / 72.0;
                     (
@@ -236,7 +236,7 @@ impl Figure for ShapeFigure<'_> {
                 })
                 .collect();
             chart.draw_series(LineSeries::new(
-                ring,
+                outline,
                 RGBColor(120, 120, 120).stroke_width(1),
             ))?;
             let (x0, y0) = (b.position[0], b.position[1]);
