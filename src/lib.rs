@@ -21,6 +21,7 @@ pub mod assemble;
 pub mod cli;
 pub mod cluster;
 pub mod compile;
+pub mod dataset;
 pub mod lang;
 pub mod linear;
 pub mod mesh_stiffness;

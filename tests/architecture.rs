@@ -273,6 +273,7 @@ fn layers() -> BTreeMap<&'static str, usize> {
         ("pipeline", 6),
         ("regress", 7),
         ("sweep", 7),
+        ("dataset", 7),
         ("cluster", 7),
         ("cli", 8),
         ("lib", 9),

@@ -52,7 +52,7 @@ fn coord_output(name: &str, body: usize, coord: Coord) -> Output {
             body,
             coord,
             axes: Axes::Body,
-            velocity: false,
+            derivative: Derivative::Value,
         }),
         primary: false,
         span: Span::default(),
@@ -376,14 +376,14 @@ fn undamped_pair() -> (InstanceModel, f64, f64) {
             let mut o = Vec::new();
             for b in 0..2 {
                 for (c, nm) in [(Coord::X, "x"), (Coord::Y, "y"), (Coord::Rot, "rot")] {
-                    for velocity in [false, true] {
+                    for derivative in [Derivative::Value, Derivative::Velocity] {
                         o.push(signal_output(
-                            &format!("{b}{nm}{}", if velocity { "v" } else { "" }),
+                            &format!("{b}{nm}{}", derivative.prefix()),
                             Signal::Coord {
                                 body: b,
                                 coord: c,
                                 axes: Axes::Body,
-                                velocity,
+                                derivative,
                             },
                         ));
                     }

@@ -5,7 +5,7 @@
 use super::coordinates::CoordinateLayout;
 use super::error::{AssembleError, AssembleErrorKind};
 use super::ContactSwitch;
-use crate::model::{Axes, BinOp, Coord, Expr, Func, InstanceModel, Signal, Span};
+use crate::model::{Axes, BinOp, Coord, Derivative, Expr, Func, InstanceModel, Signal, Span};
 use crate::symbolic::{Binary, Differentiator, Graph, NodeId, Unary, Wrt};
 use std::collections::HashMap;
 
@@ -61,6 +61,9 @@ pub(super) struct Builder<'m> {
     pub gap_modes: HashMap<NodeId, usize>,
     /// The element whose expressions are being translated, naming its switches.
     pub owner: String,
+    /// Each coordinate's acceleration force_i / inertia_i (None when massless), set by
+    /// `assemble` once every element has contributed, before the outputs.
+    pub accelerations: Vec<Option<NodeId>>,
 }
 
 impl<'m> Builder<'m> {
@@ -96,6 +99,7 @@ impl<'m> Builder<'m> {
             switches: Vec::new(),
             gap_modes: HashMap::new(),
             owner: String::new(),
+            accelerations: Vec::new(),
         }
     }
 
@@ -134,6 +138,13 @@ impl<'m> Builder<'m> {
                 terms.push(t);
             }
         }
+        self.frame_and_time_rates(e, &mut terms);
+        self.g.sum(&terms)
+    }
+
+    /// The terms of a total time derivative from the auxiliary frame angles (dE/dphi
+    /// phi') and from time itself (dE/dt).
+    fn frame_and_time_rates(&mut self, e: NodeId, terms: &mut Vec<NodeId>) {
         for k in 0..self.aux.len() {
             let (var, speed) = (self.aux[k].1, self.aux[k].2);
             let idx = match self.g.node(var) {
@@ -148,7 +159,44 @@ impl<'m> Builder<'m> {
         }
         let dt = self.diff.diff(&mut self.g, e, Wrt::Time);
         terms.push(dt);
-        self.g.sum(&terms)
+    }
+
+    /// Second total time derivative of an expression of (q, t): the rate of its rate,
+    /// whose velocity dependence is carried by the accelerations of the equations of
+    /// motion, a_i = force_i / inertia_i (exact at the state, not a difference).
+    fn acceleration(&mut self, e: NodeId, span: &Span) -> Result<NodeId, AssembleError> {
+        let r = self.rate(e);
+        let mut terms = Vec::new();
+        let vars = self.diff.vars(&self.g, r);
+        for var in vars {
+            let i = var as usize;
+            if i >= 2 * self.n {
+                continue;
+            }
+            let d = self.diff.diff(&mut self.g, r, Wrt::Var(var));
+            if self.g.as_const(d) == Some(0.0) {
+                continue;
+            }
+            let factor = if i < self.n {
+                self.v[i]
+            } else {
+                let c = i - self.n;
+                self.accelerations[c].ok_or_else(|| {
+                    AssembleError::new(
+                        AssembleErrorKind::MasslessAcceleration,
+                        format!(
+                            "the acceleration of `{}` is not defined: it is massless, so its equation of motion is an algebraic balance",
+                            self.layout.coords[c].name
+                        ),
+                        span,
+                    )
+                })?
+            };
+            let t = self.g.mul(d, factor);
+            terms.push(t);
+        }
+        self.frame_and_time_rates(r, &mut terms);
+        Ok(self.g.sum(&terms))
     }
 
     /// Adds the virtual-work generalised forces of `-(k delta + c delta')` along delta.
@@ -264,6 +312,25 @@ impl<'m> Builder<'m> {
             Func::Atan2 => self.g.binary(Binary::Atan2, a[0], a[1]),
             Func::Min => self.g.binary(Binary::Min, a[0], a[1]),
             Func::Max => self.g.binary(Binary::Max, a[0], a[1]),
+            Func::HannPath => {
+                // (1 + cos(2 pi min(|wrap(angle)|, width / 2) / width)) / 2
+                let u = self.wrapped_distance(a[0]);
+                let half = self.g.scale(0.5, a[1]);
+                let u = self.g.binary(Binary::Min, u, half);
+                let phase = self.g.div(u, a[1]);
+                let phase = self.g.scale(2.0 * std::f64::consts::PI, phase);
+                let c = self.g.unary(Unary::Cos, phase);
+                let one = self.g.constant(1.0);
+                let s = self.g.add(one, c);
+                self.g.scale(0.5, s)
+            }
+            Func::DecayPath => {
+                // exp(-|wrap(angle)| / decay)
+                let u = self.wrapped_distance(a[0]);
+                let r = self.g.div(u, a[1]);
+                let r = self.g.neg(r);
+                self.g.unary(Unary::Exp, r)
+            }
             Func::Gap | Func::Engaged => {
                 let guard = self.g.sub(a[0], a[1]);
                 let mode = self.gap_mode(guard);
@@ -276,6 +343,15 @@ impl<'m> Builder<'m> {
                 self.g.switch(mode, guard, on, off)
             }
         })
+    }
+
+    /// |atan2(sin a, cos a)|: the angular distance of angle `a` from 0 the short way
+    /// round, in [0, pi].
+    fn wrapped_distance(&mut self, a: NodeId) -> NodeId {
+        let s = self.g.unary(Unary::Sin, a);
+        let c = self.g.unary(Unary::Cos, a);
+        let w = self.g.binary(Binary::Atan2, s, c);
+        self.g.unary(Unary::Abs, w)
     }
 
     /// The contact switch whose switching function is `guard` (d - c of a `gap`):
@@ -307,20 +383,16 @@ impl<'m> Builder<'m> {
                 body,
                 coord,
                 axes,
-                velocity,
+                derivative,
             } => {
                 let value = self.body_coordinate(body, coord, axes, span)?;
-                if velocity {
-                    self.rate(value)
-                } else {
-                    value
-                }
+                self.differentiate(value, derivative, span)?
             }
             Signal::Relative {
                 body,
                 anchor,
                 coord,
-                velocity,
+                derivative,
             } => {
                 let what = if self.owner.is_empty() {
                     "a relative-motion signal".to_string()
@@ -333,11 +405,7 @@ impl<'m> Builder<'m> {
                     Coord::Y => d[1],
                     Coord::Rot => rot,
                 };
-                if velocity {
-                    self.rate(value)
-                } else {
-                    value
-                }
+                self.differentiate(value, derivative, span)?
             }
             Signal::BearingForce { bearing, coord } => {
                 match self.bearing_force.get(&(bearing, coord)) {
@@ -357,6 +425,20 @@ impl<'m> Builder<'m> {
             Signal::MeshDeflection { mesh } => self.mesh_nodes[mesh].deflection,
             Signal::MeshStiffness { mesh } => self.mesh_nodes[mesh].stiffness,
         })
+    }
+
+    /// An expression of (q, t), or its first or second total time derivative.
+    fn differentiate(
+        &mut self,
+        value: NodeId,
+        derivative: Derivative,
+        span: &Span,
+    ) -> Result<NodeId, AssembleError> {
+        match derivative {
+            Derivative::Value => Ok(value),
+            Derivative::Velocity => Ok(self.rate(value)),
+            Derivative::Acceleration => self.acceleration(value, span),
+        }
     }
 
     /// A body's coordinate, its translation read in its frame's or the fixed axes.

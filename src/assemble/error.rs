@@ -28,6 +28,9 @@ pub enum AssembleErrorKind {
     FrameSpeed,
     /// E0410: an element states a force on a DOF its body does not declare.
     ElementMissingDof,
+    /// E0411: an output reads the acceleration of a massless coordinate (its equation is
+    /// algebraic, so its acceleration is not given by the forces).
+    MasslessAcceleration,
 }
 
 impl AssembleErrorKind {
@@ -44,6 +47,7 @@ impl AssembleErrorKind {
             Self::FunctionArity => "E0408",
             Self::FrameSpeed => "E0409",
             Self::ElementMissingDof => "E0410",
+            Self::MasslessAcceleration => "E0411",
         }
     }
 }

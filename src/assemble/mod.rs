@@ -139,13 +139,23 @@ pub fn assemble(m: &InstanceModel) -> Result<EquationSystem, AssembleError> {
         });
     }
     let switches = std::mem::take(&mut b.switches);
-    let outputs = output::assemble_outputs(&mut b)?;
-    let forces = (0..b.n)
+    let forces: Vec<NodeId> = (0..b.n)
         .map(|i| {
             let terms = std::mem::take(&mut b.forces[i]);
             b.g.sum(&terms)
         })
         .collect();
+    b.accelerations = forces
+        .iter()
+        .zip(&b.layout.coords)
+        .map(|(&f, c)| {
+            (c.inertia > 0.0).then(|| {
+                let m = b.g.constant(c.inertia);
+                b.g.div(f, m)
+            })
+        })
+        .collect();
+    let outputs = output::assemble_outputs(&mut b)?;
     let aux_rates = b.aux.iter().map(|a| a.2).collect();
     let aux_names = b
         .aux

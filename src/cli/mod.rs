@@ -3,6 +3,7 @@
 
 mod check;
 mod cluster;
+mod dataset;
 mod equations;
 pub use equations::{format_element_terms, format_equations};
 mod modes;
@@ -137,6 +138,8 @@ pub enum Command {
     Stiffness(stiffness::StiffnessArgs),
     /// Run a parameter sweep in parallel into a resumable results table.
     Sweep(sweep::SweepArgs),
+    /// Make a labelled dataset of sensor records: sampled parameters, one run each.
+    Dataset(dataset::DatasetArgs),
     /// Merge the results tables of a sharded sweep.
     Merge(sweep::MergeArgs),
     /// Write the job scripts of a sweep for a cluster scheduler (Slurm).
@@ -155,6 +158,7 @@ pub fn run(cli: Cli) -> Outcome {
         Command::Stability(a) => stability::run(&a),
         Command::Stiffness(a) => stiffness::run(&a),
         Command::Sweep(a) => sweep::run(&a),
+        Command::Dataset(a) => dataset::run(&a),
         Command::Merge(a) => sweep::merge(&a),
         Command::Cluster(a) => cluster::run(&a),
         Command::Regress(a) => regress::run(&a),

@@ -6,6 +6,7 @@ use crate::analysis::Summary;
 use crate::compile::Backend;
 use crate::output::{write_arrow_ipc, write_csv, Column, FolderLock, LockError, Staging, SUMMARY};
 use crate::pipeline::RunSettings;
+use crate::signal::{Noise, NoiseLevel};
 use crate::simulate::{Init, LinearSolver, SimOptions, SimResult};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -47,6 +48,70 @@ pub enum BackendArg {
     /// The register-tape interpreter: about 2x slower evaluations, the reference the
     /// native code is tested against.
     Interpreter,
+}
+
+/// Measurement noise on the command line (`--noise 20dB --noise-seed 1`), added to every
+/// output after the run: the dynamics never see it.
+#[derive(Args, Debug, Clone)]
+pub struct NoiseArgs {
+    /// Gaussian noise on every output: a signal-to-noise ratio (`20dB`: the output's
+    /// standard deviation over the noise RMS) or an absolute RMS in each output's SI unit
+    /// (`1e-3`).
+    #[arg(long)]
+    noise: Option<String>,
+    /// Limit the noise to a band, `LOW:HIGH` (e.g. `100Hz:5kHz`); default white.
+    #[arg(long, requires = "noise")]
+    noise_band: Option<String>,
+    /// Seed of the noise generator; the same seed gives the same samples.
+    #[arg(long, default_value_t = 0, requires = "noise")]
+    noise_seed: u64,
+}
+
+impl NoiseArgs {
+    /// The noise asked for, parsed; None without `--noise`.
+    pub fn noise(&self) -> Result<Option<Noise>, String> {
+        let Some(text) = &self.noise else {
+            return Ok(None);
+        };
+        let t = text.trim();
+        let level = match t.strip_suffix("dB") {
+            Some(db) => match db.trim().parse::<f64>() {
+                Ok(d) if d.is_finite() => NoiseLevel::SnrDb(d),
+                _ => return Err(format!("--noise: expected a ratio such as 20dB, got `{text}`")),
+            },
+            None => match t.parse::<f64>() {
+                Ok(r) if r.is_finite() && r >= 0.0 => NoiseLevel::Rms(r),
+                _ => {
+                    return Err(format!(
+                        "--noise: expected a ratio such as 20dB or an RMS level such as 1e-3, got `{text}`"
+                    ))
+                }
+            },
+        };
+        let band = match &self.noise_band {
+            None => None,
+            Some(b) => {
+                let (low, high) = b
+                    .split_once(':')
+                    .ok_or_else(|| format!("--noise-band: expected LOW:HIGH such as 100Hz:5kHz, got `{b}`"))?;
+                let low = if low.trim().trim_end_matches("Hz").trim() == "0" {
+                    0.0
+                } else {
+                    quantity::frequency(low).map_err(|e| format!("--noise-band: {e}"))?
+                };
+                let high = quantity::frequency(high).map_err(|e| format!("--noise-band: {e}"))?;
+                if high <= low {
+                    return Err(format!("--noise-band: the band {b} is empty"));
+                }
+                Some((low, high))
+            }
+        };
+        Ok(Some(Noise {
+            level,
+            band,
+            seed: self.noise_seed,
+        }))
+    }
 }
 
 /// `--size-limit`'s default, as typed.
@@ -186,6 +251,8 @@ pub struct SimulateArgs {
     /// How the equations are evaluated.
     #[arg(long, value_enum, default_value = "native")]
     backend: BackendArg,
+    #[command(flatten)]
+    noise: NoiseArgs,
     /// Output folder; default: `out/<model>` (plus `-case<N>`).
     #[arg(short = 'o', long)]
     out: Option<PathBuf>,
@@ -247,28 +314,31 @@ fn write_plots(dir: &Path, r: &SimResult, summary: &Summary) -> Result<(), Strin
         )
         .map_err(|e| format!("plot of {name}: {e}"))?;
         let (f, a) = crate::signal::spectrum(x, rate, crate::signal::Window::Hann);
-        let labels: Vec<String> = s
-            .harmonics
+        // Each stage's own lines: f_m and its harmonics, labelled per stage when the
+        // train has more than one.
+        let several = s.stages.len() > 1;
+        let labels: Vec<(f64, String)> = s
+            .stages
             .iter()
-            .take(6)
-            .map(|l| {
-                if l.harmonic == 1 {
-                    "fm".to_string()
-                } else {
-                    format!("{}fm", l.harmonic)
-                }
+            .enumerate()
+            .flat_map(|(i, st)| {
+                let tag = if several { format!("{}", i + 1) } else { String::new() };
+                st.harmonics.iter().take(6).map(move |l| {
+                    let k = if l.harmonic == 1 {
+                        String::new()
+                    } else {
+                        l.harmonic.to_string()
+                    };
+                    (l.frequency, format!("{k}fm{tag}"))
+                })
             })
             .collect();
-        let markers: Vec<(f64, &str)> = s
-            .harmonics
+        let markers: Vec<(f64, &str)> = labels.iter().map(|(f, l)| (*f, l.as_str())).collect();
+        let f_max = s
+            .stages
             .iter()
-            .zip(&labels)
-            .map(|(l, lab)| (l.frequency, lab.as_str()))
-            .collect();
-        let f_max = summary
-            .mesh_frequency
-            .map(|fm| 6.5 * fm)
-            .unwrap_or(f64::NAN);
+            .map(|st| 6.5 * st.frequency)
+            .fold(f64::NAN, f64::max);
         crate::plot::plot_spectrum(
             &plots.join(format!("{stem}_spectrum")),
             &format!("{name}: amplitude spectrum (Hann)"),
@@ -376,13 +446,16 @@ pub fn run(a: &SimulateArgs) -> Outcome {
         eprintln!("error: {m}");
         Outcome::UserError
     };
-    let (opts, settings, limit) = match (
+    let (opts, settings, limit, noise) = match (
         a.model.load_options(),
         a.settings.run_settings(),
         a.settings.size_limit(),
+        a.noise.noise(),
     ) {
-        (Ok(o), Ok(s), Ok(l)) => (o, s, l),
-        (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => return fail_user(e),
+        (Ok(o), Ok(s), Ok(l), Ok(n)) => (o, s, l, n),
+        (Err(e), _, _, _) | (_, Err(e), _, _) | (_, _, Err(e), _) | (_, _, _, Err(e)) => {
+            return fail_user(e)
+        }
     };
     // The model is loaded once: its simulation block and case come with it.
     let prepared = match crate::pipeline::prepare(&a.model.model, &opts) {
@@ -405,7 +478,7 @@ pub fn run(a: &SimulateArgs) -> Outcome {
         .unwrap_or_else(|| default_out_dir(&a.model.model, prepared.model.case.as_deref()));
     let pb = progress_bar(a.quiet);
     let started = Instant::now();
-    let run = match crate::pipeline::execute(prepared, &sim, limit, |f| {
+    let run = match crate::pipeline::execute_with_noise(prepared, &sim, limit, noise.as_ref(), |f| {
         if let Some(pb) = &pb {
             if started.elapsed() > Duration::from_secs(1) {
                 pb.set_position((f * 1000.0) as u64);
@@ -463,6 +536,20 @@ pub fn run(a: &SimulateArgs) -> Outcome {
 
 /// The short summary printed after a run: the model's primary outputs (else its first
 /// six) with their indicators, and the solver's counters.
+/// Names joined with commas, the middle of a long list elided (`a, b, ..., z (8)`).
+fn name_list(names: &[String]) -> String {
+    if names.len() <= 4 {
+        return names.join(", ");
+    }
+    format!(
+        "{}, {}, ..., {} ({} meshes)",
+        names[0],
+        names[1],
+        names[names.len() - 1],
+        names.len()
+    )
+}
+
 fn summary_text(s: &Summary, model: &crate::model::InstanceModel, dir: &Path) -> String {
     use std::fmt::Write;
     let mut t = String::new();
@@ -479,8 +566,14 @@ fn summary_text(s: &Summary, model: &crate::model::InstanceModel, dir: &Path) ->
         s.rtol,
         s.init
     );
-    if let Some(fm) = s.mesh_frequency {
-        let _ = writeln!(t, "mesh frequency f_m = {fm:.4} Hz");
+    for stage in crate::analysis::stages(&s.meshes) {
+        let names: Vec<String> = stage.iter().map(|m| m.name.clone()).collect();
+        let _ = writeln!(
+            t,
+            "mesh frequency f_m = {:.4} Hz: {}",
+            stage[0].frequency,
+            name_list(&names)
+        );
     }
     let primary: Vec<&str> = model
         .outputs

@@ -248,14 +248,14 @@ fn signal(m: &InstanceModel, s: &Signal) -> String {
             body,
             anchor,
             coord,
-            velocity,
+            derivative,
         } => {
             let c = match coord {
                 Coord::X => "x",
                 Coord::Y => "y",
                 Coord::Rot => "rot",
             };
-            let v = if velocity { "v" } else { "" };
+            let v = derivative.prefix();
             format!(
                 "rel_{v}{c}({}, {})",
                 m.bodies[body].name,
@@ -266,14 +266,14 @@ fn signal(m: &InstanceModel, s: &Signal) -> String {
             body,
             coord,
             axes,
-            velocity,
+            derivative,
         } => {
             let c = match coord {
                 Coord::X => "x",
                 Coord::Y => "y",
                 Coord::Rot => "rot",
             };
-            let v = if velocity { "v" } else { "" };
+            let v = derivative.prefix();
             let f = if axes == Axes::Fixed && coord != Coord::Rot {
                 "fixed_"
             } else {

@@ -10,6 +10,7 @@
 //! user's text.
 
 pub mod kinematics;
+pub mod path;
 pub mod table;
 
 pub use table::Table;
@@ -328,10 +329,34 @@ pub enum Axes {
     Fixed,
 }
 
+/// Which time derivative of a coordinate a signal reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Derivative {
+    /// The displacement or rotation itself.
+    Value,
+    /// Its first time derivative.
+    Velocity,
+    /// Its second time derivative, exact from the equations of motion (the forces over
+    /// the inertia at the sample), not a difference of samples.
+    Acceleration,
+}
+
+impl Derivative {
+    /// The letter a signal's name carries for it (`vx`, `ax`): none, `v` or `a`.
+    pub fn prefix(self) -> &'static str {
+        match self {
+            Derivative::Value => "",
+            Derivative::Velocity => "v",
+            Derivative::Acceleration => "a",
+        }
+    }
+    }
+}
+
 /// A leaf of an output expression that depends on the state.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub enum Signal {
-    /// A body displacement or rotation (its time derivative when `velocity`).
+    /// A body displacement or rotation, or one of its time derivatives.
     Coord {
         /// Which body.
         body: BodyId,
@@ -339,12 +364,12 @@ pub enum Signal {
         coord: Coord,
         /// Read in which axes (ignored for `Rot`).
         axes: Axes,
-        /// The velocity instead of the displacement.
-        velocity: bool,
+        /// The value, its velocity or its acceleration.
+        derivative: Derivative,
     },
     /// A body's displacement relative to an anchor point, as a bearing sees it: x, y in
     /// the anchor's axes (exact in the anchor's rotation, docs/equations.md), or the
-    /// rotation difference (`Rot`); its time derivative when `velocity`.
+    /// rotation difference (`Rot`); or one of its time derivatives.
     Relative {
         /// The body.
         body: BodyId,
@@ -353,8 +378,8 @@ pub enum Signal {
         anchor: Anchor,
         /// Which component.
         coord: Coord,
-        /// The velocity instead of the displacement.
-        velocity: bool,
+        /// The value, its velocity or its acceleration.
+        derivative: Derivative,
     },
     /// The force a bearing exerts on its body, component `coord` in the body frame
     /// (`Rot`: the torque).
@@ -417,13 +442,19 @@ pub enum Func {
     Gap,
     /// `engaged(d, c)` = 1 while d > c, else 0: the same switch as `gap(d, c)`.
     Engaged,
+    /// `hann_path(angle, width)`: the Hann-window transmission-path weight of a source at
+    /// `angle` from a fixed sensor ([`path::hann_path`]).
+    HannPath,
+    /// `decay_path(angle, decay)`: the attenuation path weight exp(-|angle| / decay)
+    /// ([`path::decay_path`]).
+    DecayPath,
 }
 
 impl Func {
     /// Every built-in mathematical function with its name in the language and its number
     /// of arguments: the one table read by the elaborator (names, argument counts) and by
     /// `assemble` (argument counts).
-    pub const TABLE: [(Func, &'static str, usize); 12] = [
+    pub const TABLE: [(Func, &'static str, usize); 14] = [
         (Func::Sqrt, "sqrt", 1),
         (Func::Sin, "sin", 1),
         (Func::Cos, "cos", 1),
@@ -436,6 +467,8 @@ impl Func {
         (Func::Max, "max", 2),
         (Func::Gap, "gap", 2),
         (Func::Engaged, "engaged", 2),
+        (Func::HannPath, "hann_path", 2),
+        (Func::DecayPath, "decay_path", 2),
     ];
 
     /// The function called `name` in the language, if any.

@@ -201,14 +201,30 @@ pub fn execute(
     size_limit: f64,
     progress: impl FnMut(f64),
 ) -> Result<Run, PipelineError> {
+    execute_with_noise(p, sim, size_limit, None, progress)
+}
+
+/// [`execute`], then measurement `noise` added to every sampled output before the
+/// summary (the integration never sees it), as a sensor would record them.
+pub fn execute_with_noise(
+    p: Prepared,
+    sim: &crate::simulate::SimOptions,
+    size_limit: f64,
+    noise: Option<&crate::signal::Noise>,
+    progress: impl FnMut(f64),
+) -> Result<Run, PipelineError> {
     Estimate::of_run(&p.system, sim).check(size_limit)?;
     let t0 = Instant::now();
     let mesh_freqs =
         crate::analysis::distinct_frequencies(p.system.mesh_kinematics.iter().map(|k| k.frequency));
+    let meshes = crate::analysis::mesh_frequencies(&p.model, &p.system.mesh_kinematics);
     let breakpoints = p.system.breakpoints(sim.t_end);
     let compiled = crate::compile::CompiledModel::with_backend(p.system, sim.backend);
     let compile_time = t0.elapsed().as_secs_f64();
-    let result = crate::simulate::simulate(&compiled, &breakpoints, sim, progress);
+    let mut result = crate::simulate::simulate(&compiled, &breakpoints, sim, progress);
+    if let Some(noise) = noise {
+        noise.apply(&mut result.columns, sim.rate);
+    }
     let summary = crate::analysis::Summary {
         model: p.model.name.clone(),
         case: p.model.case.clone(),
@@ -218,14 +234,11 @@ pub fn execute(
         rtol: sim.rtol,
         atol: sim.atol,
         init: format!("{:?}", sim.init).to_lowercase(),
+        noise: noise.copied(),
         mesh_frequency: mesh_freqs.first().copied(),
         mesh_frequencies: mesh_freqs.clone(),
-        outputs: crate::analysis::summarize_outputs(
-            &result,
-            sim.rate,
-            mesh_freqs.first().copied(),
-            30,
-        ),
+        outputs: crate::analysis::summarize_outputs(&result, sim.rate, &meshes, 30),
+        meshes,
         stats: result.stats.clone(),
         compile_time,
         backend: compiled.backend(),

@@ -6,7 +6,7 @@ use super::{Allow, Elab, Fail, Ref, Scope, Value, MAX_RANGE, R};
 use crate::lang::diag::{codes, did_you_mean, Diagnostic};
 use crate::lang::syntax::{self as ast, CallArg};
 use crate::lang::units::Dim;
-use crate::model::{Anchor, Axes, BinOp, Coord, Expr, Func, Signal, Span};
+use crate::model::{path, Anchor, Axes, BinOp, Coord, Derivative, Expr, Func, Signal, Span};
 
 /// Built-ins that are not in [`Func::TABLE`]: `polar` and the constructors with their
 /// own argument rules.
@@ -27,10 +27,15 @@ const SIGNALS: &[&str] = &[
     "vx",
     "vy",
     "vrot",
+    "ax",
+    "ay",
+    "arot",
     "fixed_x",
     "fixed_y",
     "fixed_vx",
     "fixed_vy",
+    "fixed_ax",
+    "fixed_ay",
     "bearing_force_x",
     "bearing_force_y",
     "bearing_torque",
@@ -46,7 +51,41 @@ const SIGNALS: &[&str] = &[
     "rel_vx",
     "rel_vy",
     "rel_vrot",
+    "rel_ax",
+    "rel_ay",
+    "rel_arot",
 ];
+
+/// A coordinate signal's name without its `fixed_` or `rel_` prefix (`vx`, `arot`) split
+/// into the derivative it reads and the coordinate (`x`, `y`, `rot`).
+fn split_derivative(name: &str) -> (Derivative, Coord) {
+    let (derivative, rest) = match name.split_at_checked(1) {
+        Some(("v", rest)) => (Derivative::Velocity, rest),
+        Some(("a", rest)) => (Derivative::Acceleration, rest),
+        _ => (Derivative::Value, name),
+    };
+    let coord = match rest {
+        "x" => Coord::X,
+        "y" => Coord::Y,
+        _ => Coord::Rot,
+    };
+    (derivative, coord)
+}
+
+/// The dimension of a coordinate's value (a length, or a plain angle) differentiated in
+/// time as `derivative` says.
+fn coordinate_dim(coord: Coord, derivative: Derivative) -> Dim {
+    let base = if coord == Coord::Rot {
+        Dim::NONE
+    } else {
+        Dim::LENGTH
+    };
+    match derivative {
+        Derivative::Value => base,
+        Derivative::Velocity => base.over(Dim::TIME),
+        Derivative::Acceleration => base.over(Dim::TIME).over(Dim::TIME),
+    }
+}
 
 /// Whether a value is a constant number (a `gap` of constants needs no switch).
 fn is_constant(v: &Value) -> bool {
@@ -222,11 +261,6 @@ impl<'s> Elab<'s> {
                 );
             }
         };
-        let coord = |n: &str| match n.trim_start_matches("fixed_").trim_start_matches('v') {
-            "x" => Coord::X,
-            "y" => Coord::Y,
-            _ => Coord::Rot,
-        };
         if self.in_element {
             if let Some(v) = self.port_signal(name, r, &span)? {
                 return Ok(v);
@@ -234,31 +268,24 @@ impl<'s> Elab<'s> {
         }
         let (sig, dim) = match (name, r) {
             (
-                "x" | "y" | "rot" | "vx" | "vy" | "vrot" | "fixed_x" | "fixed_y" | "fixed_vx"
-                | "fixed_vy",
+                "x" | "y" | "rot" | "vx" | "vy" | "vrot" | "ax" | "ay" | "arot" | "fixed_x"
+                | "fixed_y" | "fixed_vx" | "fixed_vy" | "fixed_ax" | "fixed_ay",
                 Ref::Body(body),
             ) => {
-                let c = coord(name);
-                let velocity = name.trim_start_matches("fixed_").starts_with('v');
+                let (derivative, c) = split_derivative(name.trim_start_matches("fixed_"));
                 let axes = if name.starts_with("fixed_") {
                     Axes::Fixed
                 } else {
                     Axes::Body
                 };
-                let base = if c == Coord::Rot {
-                    Dim::NONE
-                } else {
-                    Dim::LENGTH
-                };
-                let dim = if velocity { base.over(Dim::TIME) } else { base };
                 (
                     Signal::Coord {
                         body,
                         coord: c,
                         axes,
-                        velocity,
+                        derivative,
                     },
-                    dim,
+                    coordinate_dim(c, derivative),
                 )
             }
             ("bearing_force_x", Ref::Bearing(b)) => (
@@ -345,15 +372,8 @@ impl<'s> Elab<'s> {
         if !matches!(r, Ref::Ground | Ref::Frame(_)) {
             return Ok(None);
         }
-        let base = match name.trim_start_matches('v') {
-            "rot" => Dim::NONE,
-            _ => Dim::LENGTH,
-        };
-        let dim = if name.starts_with('v') {
-            base.over(Dim::TIME)
-        } else {
-            base
-        };
+        let (derivative, coord) = split_derivative(name);
+        let dim = coordinate_dim(coord, derivative);
         Ok(Some(Value::Num(Expr::Const(0.0), dim)))
     }
 
@@ -403,14 +423,18 @@ impl<'s> Elab<'s> {
             Ref::Body(o) => Anchor::Body(o),
             other => return self.not_port(name, other, &refs[1].1),
         };
-        let velocity = name.starts_with("rel_v");
-        let c = name.trim_start_matches("rel_").trim_start_matches('v');
-        let (coord, base) = match c {
-            "x" => (Coord::X, Dim::LENGTH),
-            "y" => (Coord::Y, Dim::LENGTH),
-            _ => (Coord::Rot, Dim::NONE),
-        };
-        let dim = if velocity { base.over(Dim::TIME) } else { base };
+        let (derivative, coord) = split_derivative(name.trim_start_matches("rel_"));
+        if self.in_element && derivative == Derivative::Acceleration {
+            return self.fail(
+                Diagnostic::error(
+                    codes::ELEMENT,
+                    format!("an element's physics cannot read an acceleration (`{name}`)"),
+                )
+                .at(&e.span, "an acceleration")
+                .hint("an element's forces depend on coordinates, velocities and time; accelerations are outputs"),
+            );
+        }
+        let dim = coordinate_dim(coord, derivative);
         let body = match refs[0].0 {
             Ref::Body(b) => b,
             // A ground or frame port moving against its anchor: no displacement.
@@ -433,7 +457,7 @@ impl<'s> Elab<'s> {
                 body,
                 anchor,
                 coord,
-                velocity,
+                derivative,
             }),
             dim,
         ))
@@ -448,6 +472,46 @@ impl<'s> Elab<'s> {
             )
             .at(span, "not a body, frame or the ground"),
         )
+    }
+
+    /// Checks a path function's arguments: an angle and a positive width (or decay
+    /// angle), both plain numbers (rad), the width at most one turn for `hann_path`.
+    fn path_arguments(&mut self, name: &str, vals: &[(Value, Span)], dims: &[Dim]) -> R<Dim> {
+        for (k, d) in dims.iter().enumerate() {
+            if *d != Dim::NONE {
+                return self.fail(
+                    Diagnostic::error(
+                        codes::UNIT_MISMATCH,
+                        format!("`{name}` needs angles (plain numbers, rad), found {}", d.describe()),
+                    )
+                    .at(&vals[k].1, format!("in {d}")),
+                );
+            }
+        }
+        let Value::Num(width, _) = &vals[1].0 else {
+            return Ok(Dim::NONE);
+        };
+        let Some(w) = width.as_const() else {
+            return self.fail(
+                Diagnostic::error(
+                    codes::NOT_CONSTANT,
+                    format!("the width of `{name}` must be a constant"),
+                )
+                .at(&vals[1].1, "depends on time or the state"),
+            );
+        };
+        let turn = 2.0 * std::f64::consts::PI;
+        if w.is_nan() || w <= 0.0 || (name == "hann_path" && w > turn) {
+            let range = if name == "hann_path" { "in (0, 2 pi]" } else { "positive" };
+            return self.fail(
+                Diagnostic::error(
+                    codes::OUT_OF_RANGE,
+                    format!("the width of `{name}` is {w} rad; it must be {range}"),
+                )
+                .at(&vals[1].1, "out of range"),
+            );
+        }
+        Ok(Dim::NONE)
     }
 
     pub(super) fn math(
@@ -497,6 +561,7 @@ impl<'s> Elab<'s> {
                 Dim::NONE
             }
             Func::Abs => dims[0],
+            Func::HannPath | Func::DecayPath => self.path_arguments(name, &vals, &dims)?,
             Func::Atan2 | Func::Min | Func::Max | Func::Gap | Func::Engaged => {
                 if dims[0] != dims[1] {
                     return self.fail(
@@ -534,6 +599,8 @@ impl<'s> Elab<'s> {
                     Func::Max => c[0].max(c[1]),
                     Func::Gap => (c[0] - c[1]).max(0.0),
                     Func::Engaged => f64::from(u8::from(c[0] > c[1])),
+                    Func::HannPath => path::hann_path(c[0], c[1]),
+                    Func::DecayPath => path::decay_path(c[0], c[1]),
                 };
                 self.finite(v, &e.span)?;
                 Expr::Const(v)

@@ -10,7 +10,9 @@ use super::{Allow, Elab, Ref, Scope, Slot, Value, R};
 use crate::lang::diag::{codes, Diagnostic};
 use crate::lang::syntax::{self as ast, Arg, ExprKind, Item, ItemKind, PhysicsKind};
 use crate::lang::units::Dim;
-use crate::model::{Anchor, BinOp, Coord, ElementForce, Expr, Func, Signal, Span, UserElement};
+use crate::model::{
+    Anchor, BinOp, Coord, Derivative, ElementForce, Expr, Func, Signal, Span, UserElement,
+};
 use std::rc::Rc;
 
 /// Energy, J = N m.
@@ -463,8 +465,10 @@ impl<'s> Elab<'s> {
 /// Whether an expression reads a velocity signal.
 fn reads_velocity(e: &Expr) -> bool {
     match e {
-        Expr::Signal(Signal::Coord { velocity, .. } | Signal::Relative { velocity, .. }) => {
-            *velocity
+        Expr::Signal(
+            Signal::Coord { derivative, .. } | Signal::Relative { derivative, .. },
+        ) => {
+            *derivative != Derivative::Value
         }
         Expr::Neg(a) => reads_velocity(a),
         Expr::Binary(_, a, b) => reads_velocity(a) || reads_velocity(b),
