@@ -42,7 +42,7 @@ const OSCILLATOR: &str = "
 param m = 2 kg
 param k = 8e4 N/m
 param f = 10 N
-body mass(mass = m, inertia = 1 kg*m^2, dofs = [x])
+body mass(mass = m, dofs = [x])
 bearing spring(body = mass, on = ground, stiffness = k, damping = 0 N*s/m)
 load push(body = mass, force_x = f)
 output x = x(mass)
@@ -56,7 +56,7 @@ output ax = ax(mass)
 #[test]
 fn oscillator_acceleration_is_the_analytic_one() {
     let (m, k, f) = (2.0, 8e4, 10.0);
-    let w = (k / m as f64).sqrt();
+    let w = (k / m).sqrt();
     let r = run_text(OSCILLATOR, 0.05, 20_000.0);
     let (x, a) = (column(&r, "x"), column(&r, "ax"));
     let scale = f / m;

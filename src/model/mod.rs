@@ -350,7 +350,6 @@ impl Derivative {
             Derivative::Acceleration => "a",
         }
     }
-    }
 }
 
 /// A leaf of an output expression that depends on the state.
