@@ -47,11 +47,7 @@ fn args(out: &Path, samples: usize, extra: &[&str]) -> Vec<String> {
 
 fn run(a: &[String]) -> Output {
     let o = gearc().args(a).output().unwrap();
-    assert!(
-        o.status.success(),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     o
 }
 
@@ -100,7 +96,11 @@ fn rows(b: &RecordBatch) -> Vec<(u64, u64, Vec<u64>)> {
 #[test]
 fn same_seed_same_bytes_and_a_resumed_run_gives_the_same_file() {
     let tmp = tempfile::tempdir().unwrap();
-    let (a, b, c) = (tmp.path().join("a"), tmp.path().join("b"), tmp.path().join("c"));
+    let (a, b, c) = (
+        tmp.path().join("a"),
+        tmp.path().join("b"),
+        tmp.path().join("c"),
+    );
     run(&args(&a, 6, &[]));
     run(&args(&b, 6, &["--jobs", "1"]));
     let bytes = std::fs::read(a.join("dataset.parquet")).unwrap();
@@ -169,7 +169,11 @@ fn shards_together_are_the_whole() {
     let mut union = Vec::new();
     for k in 1..=2 {
         let d = tmp.path().join(format!("shard{k}"));
-        run(&args(&d, 5, &["--sampling", "random", "--shard", &format!("{k}/2")]));
+        run(&args(
+            &d,
+            5,
+            &["--sampling", "random", "--shard", &format!("{k}/2")],
+        ));
         union.extend(rows(&batch(&d)));
     }
     union.sort();
@@ -187,7 +191,10 @@ fn another_plan_in_the_same_folder_and_a_locked_folder_are_refused() {
     let o = gearc().args(args(&d, 3, &[])).output().unwrap();
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("another plan") && err.contains("plan"), "{err}");
+    assert!(
+        err.contains("another plan") && err.contains("plan"),
+        "{err}"
+    );
     let _lock = gearc::output::FolderLock::acquire(&d, "a test").unwrap();
     let o = gearc().args(args(&d, 2, &[])).output().unwrap();
     assert_eq!(o.status.code(), Some(1));

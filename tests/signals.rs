@@ -119,7 +119,10 @@ fn accelerations_match_differenced_velocities_to_second_order() {
         let size = column(&fine, a).iter().fold(0.0f64, |m, x| m.max(x.abs()));
         assert!(ec < 0.05 * size, "{a}: {ec} against {size}");
         let ratio = ec / ef;
-        assert!((3.5..4.5).contains(&ratio), "{a}: ratio {ratio} ({ec} / {ef})");
+        assert!(
+            (3.5..4.5).contains(&ratio),
+            "{a}: ratio {ratio} ({ec} / {ef})"
+        );
     }
 }
 
@@ -139,11 +142,7 @@ output decay = decay_path(2 * pi * 3 Hz * time + 30 deg, lambda)
 #[test]
 fn path_outputs_follow_their_formulas() {
     let r = run_text(PATHS, 1.0, 1_000.0);
-    let (angle, hann, decay) = (
-        column(&r, "angle"),
-        column(&r, "hann"),
-        column(&r, "decay"),
-    );
+    let (angle, hann, decay) = (column(&r, "angle"), column(&r, "hann"), column(&r, "decay"));
     let w = PI / 2.0;
     let mut inside = 0;
     for j in 0..angle.len() {

@@ -47,7 +47,10 @@ pub struct MeshFrequencies {
 }
 
 /// The frequencies of every mesh of a model, in the model's order.
-pub fn mesh_frequencies(model: &InstanceModel, kinematics: &[MeshKinematics]) -> Vec<MeshFrequencies> {
+pub fn mesh_frequencies(
+    model: &InstanceModel,
+    kinematics: &[MeshKinematics],
+) -> Vec<MeshFrequencies> {
     model
         .meshes
         .iter()

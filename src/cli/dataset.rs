@@ -83,7 +83,11 @@ fn options(a: &DatasetArgs) -> Result<DatasetOptions, String> {
     }
     let cases = match &a.cases {
         None => Vec::new(),
-        Some(c) => c.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect(),
+        Some(c) => c
+            .split(',')
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+            .collect(),
     };
     let settings = RunSettings {
         t_end: Some(quantity::time(&a.record).map_err(|e| format!("--record: {e}"))?),
@@ -119,7 +123,12 @@ fn options(a: &DatasetArgs) -> Result<DatasetOptions, String> {
         signals: a
             .signals
             .as_deref()
-            .map(|s| s.split(',').map(|x| x.trim().to_string()).filter(|x| !x.is_empty()).collect())
+            .map(|s| {
+                s.split(',')
+                    .map(|x| x.trim().to_string())
+                    .filter(|x| !x.is_empty())
+                    .collect()
+            })
             .unwrap_or_default(),
         shard: a.shard.as_deref().map(parse_shard).transpose()?,
         jobs,

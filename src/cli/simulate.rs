@@ -91,9 +91,9 @@ impl NoiseArgs {
         let band = match &self.noise_band {
             None => None,
             Some(b) => {
-                let (low, high) = b
-                    .split_once(':')
-                    .ok_or_else(|| format!("--noise-band: expected LOW:HIGH such as 100Hz:5kHz, got `{b}`"))?;
+                let (low, high) = b.split_once(':').ok_or_else(|| {
+                    format!("--noise-band: expected LOW:HIGH such as 100Hz:5kHz, got `{b}`")
+                })?;
                 let low = if low.trim().trim_end_matches("Hz").trim() == "0" {
                     0.0
                 } else {
@@ -322,7 +322,11 @@ fn write_plots(dir: &Path, r: &SimResult, summary: &Summary) -> Result<(), Strin
             .iter()
             .enumerate()
             .flat_map(|(i, st)| {
-                let tag = if several { format!("{}", i + 1) } else { String::new() };
+                let tag = if several {
+                    format!("{}", i + 1)
+                } else {
+                    String::new()
+                };
                 st.harmonics.iter().take(6).map(move |l| {
                     let k = if l.harmonic == 1 {
                         String::new()
@@ -478,19 +482,20 @@ pub fn run(a: &SimulateArgs) -> Outcome {
         .unwrap_or_else(|| default_out_dir(&a.model.model, prepared.model.case.as_deref()));
     let pb = progress_bar(a.quiet);
     let started = Instant::now();
-    let run = match crate::pipeline::execute_with_noise(prepared, &sim, limit, noise.as_ref(), |f| {
-        if let Some(pb) = &pb {
-            if started.elapsed() > Duration::from_secs(1) {
-                pb.set_position((f * 1000.0) as u64);
+    let run =
+        match crate::pipeline::execute_with_noise(prepared, &sim, limit, noise.as_ref(), |f| {
+            if let Some(pb) = &pb {
+                if started.elapsed() > Duration::from_secs(1) {
+                    pb.set_position((f * 1000.0) as u64);
+                }
             }
-        }
-    }) {
-        Ok(r) => r,
-        Err(e) => {
-            eprint!("{e}");
-            return Outcome::UserError;
-        }
-    };
+        }) {
+            Ok(r) => r,
+            Err(e) => {
+                eprint!("{e}");
+                return Outcome::UserError;
+            }
+        };
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }

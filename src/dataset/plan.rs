@@ -143,7 +143,8 @@ impl Plan {
                     .collect();
                 Sample {
                     index: i,
-                    case: (!self.cases.is_empty()).then(|| self.cases[i % self.cases.len()].clone()),
+                    case: (!self.cases.is_empty())
+                        .then(|| self.cases[i % self.cases.len()].clone()),
                     values,
                     noise_seed: mix(self.seed ^ mix(i as u64)),
                 }

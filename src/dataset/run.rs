@@ -206,7 +206,12 @@ fn part_path(dir: &Path, index: usize) -> PathBuf {
 }
 
 /// Runs one sample and summarises it as a part.
-fn run_sample(opts: &DatasetOptions, checked: &Checked, cache: &StiffnessCache, s: &Sample) -> Part {
+fn run_sample(
+    opts: &DatasetOptions,
+    checked: &Checked,
+    cache: &StiffnessCache,
+    s: &Sample,
+) -> Part {
     let noise = opts.noise.map(|(level, band)| Noise {
         level,
         band,
@@ -215,7 +220,13 @@ fn run_sample(opts: &DatasetOptions, checked: &Checked, cache: &StiffnessCache, 
     let lo = load_options(opts, Some(s));
     let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         crate::pipeline::prepare_with(&opts.model, &lo, cache).and_then(|p| {
-            crate::pipeline::execute_with_noise(p, &opts.sim, opts.size_limit, noise.as_ref(), |_| {})
+            crate::pipeline::execute_with_noise(
+                p,
+                &opts.sim,
+                opts.size_limit,
+                noise.as_ref(),
+                |_| {},
+            )
         })
     }));
     let mut part = Part {
@@ -281,25 +292,37 @@ fn shard_samples(plan: &Plan, shard: Option<(usize, usize)>) -> Vec<Sample> {
 
 /// Makes (or resumes) the dataset in `dir`: see the module docs.
 pub fn run_dataset(opts: &DatasetOptions, dir: &Path) -> Result<DatasetReport, DatasetError> {
-    std::fs::create_dir_all(dir.join("parts")).map_err(|e| io(format!("{}: {e}", dir.display())))?;
+    std::fs::create_dir_all(dir.join("parts"))
+        .map_err(|e| io(format!("{}: {e}", dir.display())))?;
     let _lock = FolderLock::acquire(dir, "gearc dataset").map_err(|e| match e {
         e @ LockError::Held { .. } => DatasetError::Locked(e),
         e => io(e),
     })?;
     let cache = StiffnessCache::new();
     let checked = check(opts, &cache)?;
-    let model_bytes = std::fs::read(&opts.model).map_err(|e| io(format!("{}: {e}", opts.model.display())))?;
+    let model_bytes =
+        std::fs::read(&opts.model).map_err(|e| io(format!("{}: {e}", opts.model.display())))?;
     let model_hash = super::fnv_hex(&model_bytes);
     let id = identity(opts, &checked, &model_hash);
     let plan_path = dir.join("plan.json");
     if let Ok(text) = std::fs::read_to_string(&plan_path) {
         let old: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
         if old != id {
-            let what = ["model_hash", "plan", "shard", "record", "rate", "rtol", "atol", "noise", "signals"]
-                .into_iter()
-                .filter(|k| old.get(k) != id.get(k))
-                .collect::<Vec<_>>()
-                .join(", ");
+            let what = [
+                "model_hash",
+                "plan",
+                "shard",
+                "record",
+                "rate",
+                "rtol",
+                "atol",
+                "noise",
+                "signals",
+            ]
+            .into_iter()
+            .filter(|k| old.get(k) != id.get(k))
+            .collect::<Vec<_>>()
+            .join(", ");
             return Err(DatasetError::Mismatch {
                 dir: dir.to_path_buf(),
                 what,
@@ -376,12 +399,22 @@ fn assemble(opts: &DatasetOptions, checked: &Checked, parts: &[Part]) -> Table {
     let nan = |v: &Option<f64>| v.unwrap_or(f64::NAN);
     let mut columns = vec![
         Column::index("sample", parts.iter().map(|p| p.index as u64).collect()),
-        Column::text("case", parts.iter().map(|p| p.case.clone().unwrap_or_default()).collect()),
+        Column::text(
+            "case",
+            parts
+                .iter()
+                .map(|p| p.case.clone().unwrap_or_default())
+                .collect(),
+        ),
         Column::text("status", parts.iter().map(|p| p.status.clone()).collect()),
         Column::text("error", parts.iter().map(|p| p.error.clone()).collect()),
     ];
     for (i, (r, unit)) in opts.plan.ranges.iter().zip(&checked.units).enumerate() {
-        columns.push(Column::number(&r.name, unit, parts.iter().map(|p| p.values[i]).collect()));
+        columns.push(Column::number(
+            &r.name,
+            unit,
+            parts.iter().map(|p| p.values[i]).collect(),
+        ));
     }
     for (j, (name, unit)) in checked.signals.iter().enumerate() {
         for (i, ind) in INDICATORS.iter().enumerate() {

@@ -121,7 +121,11 @@ pub fn residual(tsa: &[f64], mesh_order: usize) -> Vec<f64> {
 pub fn difference(tsa: &[f64], mesh_order: usize) -> Vec<f64> {
     let spec = order_spectrum(tsa);
     without_orders(&spec, |k| {
-        regular_order(k, mesh_order) || (mesh_order > 0 && [k + 1, k.saturating_sub(1)].iter().any(|&m| m > 0 && m % mesh_order == 0))
+        regular_order(k, mesh_order)
+            || (mesh_order > 0
+                && [k + 1, k.saturating_sub(1)]
+                    .iter()
+                    .any(|&m| m > 0 && m % mesh_order == 0))
     })
 }
 
@@ -163,7 +167,8 @@ pub fn na4(r: &[f64], earlier_variances: &[f64]) -> f64 {
     let mu = r.iter().sum::<f64>() / n;
     let var = r.iter().map(|v| (v - mu).powi(2)).sum::<f64>() / n;
     let m4 = r.iter().map(|v| (v - mu).powi(4)).sum::<f64>() / n;
-    let mean_var = (earlier_variances.iter().sum::<f64>() + var) / (earlier_variances.len() + 1) as f64;
+    let mean_var =
+        (earlier_variances.iter().sum::<f64>() + var) / (earlier_variances.len() + 1) as f64;
     if mean_var == 0.0 {
         return f64::NAN;
     }
@@ -180,7 +185,9 @@ pub fn fm0(tsa: &[f64], mesh_order: usize) -> f64 {
         .sum();
     let (lo, hi) = tsa
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+            (l.min(v), h.max(v))
+        });
     if lines == 0.0 || tsa.is_empty() {
         return f64::NAN;
     }
@@ -197,7 +204,9 @@ pub fn ser(tsa: &[f64], mesh_order: usize) -> f64 {
     let sidebands: f64 = (1..=SER_SIDEBANDS)
         .map(|j| {
             order_amplitude(&spec, mesh_order + j)
-                + mesh_order.checked_sub(j).map_or(0.0, |k| order_amplitude(&spec, k))
+                + mesh_order
+                    .checked_sub(j)
+                    .map_or(0.0, |k| order_amplitude(&spec, k))
         })
         .sum();
     sidebands / mesh
@@ -311,7 +320,10 @@ mod tests {
     #[test]
     fn difference_and_residual_signals_remove_the_right_orders() {
         // Mesh at 8 with a sideband at 9, a shaft line at 1 and a fault line at 3.
-        let x = orders(256, &[(1.0, 0.4), (3.0, 0.5), (8.0, 2.0), (9.0, 0.3), (16.0, 1.0)]);
+        let x = orders(
+            256,
+            &[(1.0, 0.4), (3.0, 0.5), (8.0, 2.0), (9.0, 0.3), (16.0, 1.0)],
+        );
         let d = difference(&x, 8);
         let r = residual(&x, 8);
         let want_d = orders(256, &[(3.0, 0.5)]);
@@ -338,7 +350,14 @@ mod tests {
         // the seventh sideband and does not count.
         let x = orders(
             512,
-            &[(20.0, 2.0), (19.0, 0.3), (21.0, 0.3), (17.0, 0.1), (26.0, 0.1), (27.0, 0.5)],
+            &[
+                (20.0, 2.0),
+                (19.0, 0.3),
+                (21.0, 0.3),
+                (17.0, 0.1),
+                (26.0, 0.1),
+                (27.0, 0.5),
+            ],
         );
         assert!((ser(&x, 20) - 0.8 / 2.0).abs() < 1e-12);
     }
@@ -371,6 +390,11 @@ mod tests {
         let cracked = GearIndicators::compute(&make(0.5), rate, f, z * f);
         assert_eq!(healthy.revolutions, 7);
         assert!((healthy.fm4 - 1.5).abs() < 1e-6, "{}", healthy.fm4);
-        assert!(cracked.fm4 > 3.0 * healthy.fm4, "{} {}", cracked.fm4, healthy.fm4);
+        assert!(
+            cracked.fm4 > 3.0 * healthy.fm4,
+            "{} {}",
+            cracked.fm4,
+            healthy.fm4
+        );
     }
 }

@@ -50,7 +50,9 @@ impl Noise {
     pub fn record(&self, stream: u64, x: &[f64], rate: f64) -> Vec<f64> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         rng.set_stream(stream);
-        let mut e: Vec<f64> = (0..x.len()).map(|_| StandardNormal.sample(&mut rng)).collect();
+        let mut e: Vec<f64> = (0..x.len())
+            .map(|_| StandardNormal.sample(&mut rng))
+            .collect();
         if let Some((low, high)) = self.band {
             band_limit(&mut e, rate, low, high);
         }

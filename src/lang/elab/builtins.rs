@@ -482,7 +482,10 @@ impl<'s> Elab<'s> {
                 return self.fail(
                     Diagnostic::error(
                         codes::UNIT_MISMATCH,
-                        format!("`{name}` needs angles (plain numbers, rad), found {}", d.describe()),
+                        format!(
+                            "`{name}` needs angles (plain numbers, rad), found {}",
+                            d.describe()
+                        ),
                     )
                     .at(&vals[k].1, format!("in {d}")),
                 );
@@ -502,7 +505,11 @@ impl<'s> Elab<'s> {
         };
         let turn = 2.0 * std::f64::consts::PI;
         if w.is_nan() || w <= 0.0 || (name == "hann_path" && w > turn) {
-            let range = if name == "hann_path" { "in (0, 2 pi]" } else { "positive" };
+            let range = if name == "hann_path" {
+                "in (0, 2 pi]"
+            } else {
+                "positive"
+            };
             return self.fail(
                 Diagnostic::error(
                     codes::OUT_OF_RANGE,

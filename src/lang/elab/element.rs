@@ -465,9 +465,7 @@ impl<'s> Elab<'s> {
 /// Whether an expression reads a velocity signal.
 fn reads_velocity(e: &Expr) -> bool {
     match e {
-        Expr::Signal(
-            Signal::Coord { derivative, .. } | Signal::Relative { derivative, .. },
-        ) => {
+        Expr::Signal(Signal::Coord { derivative, .. } | Signal::Relative { derivative, .. }) => {
             *derivative != Derivative::Value
         }
         Expr::Neg(a) => reads_velocity(a),
