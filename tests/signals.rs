@@ -145,8 +145,8 @@ fn path_outputs_follow_their_formulas() {
     let (angle, hann, decay) = (column(&r, "angle"), column(&r, "hann"), column(&r, "decay"));
     let w = PI / 2.0;
     let mut inside = 0;
-    for j in 0..angle.len() {
-        let wrapped = path::wrap_angle(angle[j]);
+    for (j, &a) in angle.iter().enumerate() {
+        let wrapped = path::wrap_angle(a);
         let want = if wrapped.abs() < w / 2.0 {
             inside += 1;
             0.5 * (1.0 + (2.0 * PI * wrapped / w).cos())

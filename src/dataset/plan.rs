@@ -199,11 +199,10 @@ mod tests {
     #[test]
     fn latin_hypercube_uses_every_stratum_once() {
         let a = plan(Sampling::Lhs).all();
-        for p in 0..2 {
-            let (lo, hi) = if p == 0 { (0.0, 0.5) } else { (0.0, 0.08e-3) };
+        for (p, hi) in [0.5, 0.08e-3].into_iter().enumerate() {
             let mut used = vec![0; 50];
             for x in &a {
-                let k = (((x.values[p] - lo) / (hi - lo)) * 50.0).floor() as usize;
+                let k = ((x.values[p] / hi) * 50.0).floor() as usize;
                 used[k.min(49)] += 1;
             }
             assert!(used.iter().all(|&c| c == 1), "{used:?}");

@@ -328,9 +328,8 @@ mod tests {
         let r = residual(&x, 8);
         let want_d = orders(256, &[(3.0, 0.5)]);
         let want_r = orders(256, &[(3.0, 0.5), (9.0, 0.3)]);
-        for j in 0..256 {
-            assert!((d[j] - want_d[j]).abs() < 1e-12);
-            assert!((r[j] - want_r[j]).abs() < 1e-12);
+        for (got, want) in d.iter().zip(&want_d).chain(r.iter().zip(&want_r)) {
+            assert!((got - want).abs() < 1e-12);
         }
         // The difference signal is one tone: FM4 = 3/2, M6A = (5/16) / (1/2)^3 = 5/2.
         assert!((fm4(&d) - 1.5).abs() < 1e-9);
