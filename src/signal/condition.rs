@@ -125,13 +125,13 @@ pub fn difference(tsa: &[f64], mesh_order: usize) -> Vec<f64> {
             || (mesh_order > 0
                 && [k + 1, k.saturating_sub(1)]
                     .iter()
-                    .any(|&m| m > 0 && m % mesh_order == 0))
+                    .any(|&m| m > 0 && m.is_multiple_of(mesh_order)))
     })
 }
 
 /// Whether order `k` belongs to the regular signal (a shaft order or a mesh harmonic).
 fn regular_order(k: usize, mesh_order: usize) -> bool {
-    SHAFT_ORDERS.contains(&k) || (mesh_order > 0 && k % mesh_order == 0)
+    SHAFT_ORDERS.contains(&k) || (mesh_order > 0 && k.is_multiple_of(mesh_order))
 }
 
 /// The normalised `p`-th central moment `N^(p/2 - 1) sum (x - mean)^p / (sum (x -
