@@ -55,7 +55,7 @@ output ax = ax(mass)
 /// difference of samples.
 #[test]
 fn oscillator_acceleration_is_the_analytic_one() {
-    let (m, k, f) = (2.0, 8e4, 10.0);
+    let (m, k, f) = (2.0_f64, 8e4_f64, 10.0_f64);
     let w = (k / m).sqrt();
     let r = run_text(OSCILLATOR, 0.05, 20_000.0);
     let (x, a) = (column(&r, "x"), column(&r, "ax"));
