@@ -142,9 +142,19 @@ pub fn assemble(m: &InstanceModel) -> Result<EquationSystem, AssembleError> {
         });
     }
     let switches = std::mem::take(&mut b.switches);
-    let outputs = output::assemble_outputs(&mut b)?;
     let force_terms: Vec<Vec<NodeId>> = std::mem::take(&mut b.forces);
-    let forces = force_terms.iter().map(|terms| b.g.sum(terms)).collect();
+    let forces: Vec<NodeId> = force_terms.iter().map(|terms| b.g.sum(terms)).collect();
+    b.accelerations = forces
+        .iter()
+        .zip(&b.layout.coords)
+        .map(|(&f, c)| {
+            (c.inertia > 0.0).then(|| {
+                let m = b.g.constant(c.inertia);
+                b.g.div(f, m)
+            })
+        })
+        .collect();
+    let outputs = output::assemble_outputs(&mut b)?;
     let aux_rates = b.aux.iter().map(|a| a.2).collect();
     let aux_names = b
         .aux
