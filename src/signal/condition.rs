@@ -312,9 +312,11 @@ mod tests {
     fn fm0_of_known_signals() {
         // One mesh tone: peak-to-peak 2 A over A.
         assert!((fm0(&orders(256, &[(8.0, 3.0)]), 8) - 2.0).abs() < 1e-12);
-        // cos u + cos 2u: max 2 at u = 0, min -9/8 at cos u = -1/4; lines sum 2.
-        let x = orders(4096, &[(8.0, 1.0), (16.0, 1.0)]);
-        assert!((fm0(&x, 8) - 3.125 / 2.0).abs() < 1e-5, "{}", fm0(&x, 8));
+        // cos u + cos 2u: max 2 at u = 0, min -9/8 at cos u = -1/4; lines sum 2. The
+        // samples miss the minimum by at most half a step h = 2 pi / 8192 in u, so the
+        // sampled peak-to-peak is short by at most f'' h^2 / 8 = 3.75 h^2 / 8 = 2.8e-7.
+        let x = orders(1 << 16, &[(8.0, 1.0), (16.0, 1.0)]);
+        assert!((fm0(&x, 8) - 3.125 / 2.0).abs() < 2e-7, "{}", fm0(&x, 8));
     }
 
     #[test]
@@ -334,9 +336,10 @@ mod tests {
         // The difference signal is one tone: FM4 = 3/2, M6A = (5/16) / (1/2)^3 = 5/2.
         assert!((fm4(&d) - 1.5).abs() < 1e-9);
         assert!((m6a(&d) - 2.5).abs() < 1e-9);
-        // Residual of two equal-amplitude tones b = c: E[(cos u + cos v)^4] = 9/4,
-        // variance 1, so NA4 = 9/4 for one record.
-        let two = orders(256, &[(3.0, 1.0), (9.0, 1.0)]);
+        // Two unit tones at orders 3 and 5 (no sum of up to four of them cancels, so over
+        // a revolution they are uncorrelated to the fourth moment):
+        // E[(cos u + cos v)^4] = 3/8 + 6 (1/2)(1/2) + 3/8 = 9/4, variance 1, NA4 = 9/4.
+        let two = orders(256, &[(3.0, 1.0), (5.0, 1.0)]);
         assert!((na4(&two, &[]) - 2.25).abs() < 1e-9);
         // Against a quieter history (variance 1/4 as well as this record's 1), NA4 grows:
         // the mean variance is 5/8.
