@@ -84,7 +84,7 @@ fn difference_error(r: &SimResult, v: &str, a: &str) -> f64 {
 
 const SPINNING: &str = "
 frame spin(speed = 40 rad/s * (1 + 0.3 * sin(2 * pi * 5 Hz * time)))
-body b(mass = 1.5 kg, inertia = 0.01 kg*m^2, dofs = [x, y, rot], frame = spin)
+body b(mass = 1.5 kg, inertia = 0.01 kg*m^2, dofs = [x, y, rot], frame = spin, speed = 40 rad/s)
 bearing s(body = b, on = ground, stiffness = 3e4 N/m, damping = 2 N*s/m,
           torsional_stiffness = 50 N*m/rad, torsional_damping = 0.01 N*m*s/rad)
 load fx(body = b, force_x = 5 N * (1 + sin(2 * pi * 7 Hz * time)))
