@@ -11,6 +11,7 @@ mod modes;
 pub use modes::modes_json;
 mod quantity;
 mod regress;
+mod run_plots;
 mod simulate;
 pub use simulate::summary_value;
 mod stability;

@@ -2,6 +2,7 @@
 //! IPC and Parquet), `summary.json` and plots; print a short summary.
 
 use super::json::{plain, Reporter};
+use super::run_plots::{file_stem, title_context, write_plots, PlotArgs, PlotOptions};
 use super::{emit, quantity, ModelArgs, Outcome};
 use crate::analysis::Summary;
 use crate::compile::Backend;
@@ -257,6 +258,8 @@ pub struct SimulateArgs {
     backend: BackendArg,
     #[command(flatten)]
     noise: NoiseArgs,
+    #[command(flatten)]
+    plots: PlotArgs,
     /// Output folder; default: `out/<model>` (plus `-case<N>`).
     #[arg(short = 'o', long)]
     out: Option<PathBuf>,
@@ -270,18 +273,6 @@ pub struct SimulateArgs {
     /// (docs/json.md); errors too become a JSON document on stdout.
     #[arg(long)]
     json: bool,
-}
-
-fn file_stem(name: &str) -> String {
-    name.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '_' || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
 }
 
 /// Default output folder for a model path and case.
@@ -307,63 +298,6 @@ pub fn write_series(dir: &Path, r: &SimResult) -> Result<(), String> {
     write_csv(dir.join("outputs.csv"), &cols).map_err(|e| e.to_string())?;
     write_arrow_ipc(dir.join("outputs.arrow"), &cols).map_err(|e| e.to_string())?;
     write_series_parquet(dir.join("outputs.parquet"), &cols).map_err(|e| e.to_string())?;
-    Ok(())
-}
-
-fn write_plots(dir: &Path, r: &SimResult, summary: &Summary) -> Result<(), String> {
-    let plots = dir.join("plots");
-    std::fs::create_dir_all(&plots).map_err(|e| format!("{}: {e}", plots.display()))?;
-    let rate = summary.rate;
-    for (((name, unit), x), s) in r.outputs.iter().zip(&r.columns).zip(&summary.outputs) {
-        let stem = file_stem(name);
-        crate::plot::plot_time_series(
-            &plots.join(format!("{stem}_time")),
-            name,
-            &r.t,
-            &[(name.as_str(), unit.as_str(), x.as_slice())],
-        )
-        .map_err(|e| format!("plot of {name}: {e}"))?;
-        let (f, a) = crate::signal::spectrum(x, rate, crate::signal::Window::Hann);
-        // Each stage's own lines: f_m and its harmonics, labelled per stage when the
-        // train has more than one.
-        let several = s.stages.len() > 1;
-        let labels: Vec<(f64, String)> = s
-            .stages
-            .iter()
-            .enumerate()
-            .flat_map(|(i, st)| {
-                let tag = if several {
-                    format!("{}", i + 1)
-                } else {
-                    String::new()
-                };
-                st.harmonics.iter().take(6).map(move |l| {
-                    let k = if l.harmonic == 1 {
-                        String::new()
-                    } else {
-                        l.harmonic.to_string()
-                    };
-                    (l.frequency, format!("{k}fm{tag}"))
-                })
-            })
-            .collect();
-        let markers: Vec<(f64, &str)> = labels.iter().map(|(f, l)| (*f, l.as_str())).collect();
-        let f_max = s
-            .stages
-            .iter()
-            .map(|st| 6.5 * st.frequency)
-            .fold(f64::NAN, f64::max);
-        crate::plot::plot_spectrum(
-            &plots.join(format!("{stem}_spectrum")),
-            &format!("{name}: amplitude spectrum (Hann)"),
-            &f,
-            &a,
-            unit,
-            &markers,
-            f_max,
-        )
-        .map_err(|e| format!("spectrum plot of {name}: {e}"))?;
-    }
     Ok(())
 }
 
@@ -426,12 +360,16 @@ pub fn summary_value(run: &crate::pipeline::Run) -> Result<serde_json::Value, St
 
 /// Writes the set of files into the staging folder, `summary.json` last (listing the
 /// files beside it); the first failure is returned.
-fn write_set(dir: &Path, run: &crate::pipeline::Run, plots: bool) -> Result<(), String> {
+fn write_set(
+    dir: &Path,
+    run: &crate::pipeline::Run,
+    plots: Option<&PlotOptions>,
+) -> Result<(), String> {
     let (result, summary) = (&run.result, &run.summary);
     write_series(dir, result)?;
     let mut files = vec!["outputs.csv", "outputs.arrow", "outputs.parquet"];
-    if plots && result.t.len() > 1 {
-        match write_plots(dir, result, summary) {
+    if let Some(plots) = plots.filter(|_| result.t.len() > 1) {
+        match write_plots(dir, result, summary, plots) {
             Ok(()) => files.push("plots"),
             Err(e) => {
                 // The numbers matter more than their pictures: the set goes on without.
@@ -511,18 +449,28 @@ pub fn run(a: &SimulateArgs) -> Outcome {
         .out
         .clone()
         .unwrap_or_else(|| default_out_dir(&a.model.model, prepared.model.case.as_deref()));
+    let context = title_context(
+        &prepared.model.name,
+        prepared.model.case_label().as_deref(),
+        &a.model.sets,
+    );
+    let plot_options = match a.plots.resolve(context) {
+        Ok(o) => o,
+        Err(e) => return report.fail_plain("arguments", &e, Outcome::UserError),
+    };
     let pb = progress_bar(a.quiet);
     let started = Instant::now();
-    let run = match crate::pipeline::execute_with_noise(prepared, &sim, limit, noise.as_ref(), |f| {
-        if let Some(pb) = &pb {
-            if started.elapsed() > Duration::from_secs(1) {
-                pb.set_position((f * 1000.0) as u64);
+    let run =
+        match crate::pipeline::execute_with_noise(prepared, &sim, limit, noise.as_ref(), |f| {
+            if let Some(pb) = &pb {
+                if started.elapsed() > Duration::from_secs(1) {
+                    pb.set_position((f * 1000.0) as u64);
+                }
             }
-        }
-    }) {
-        Ok(r) => r,
-        Err(e) => return report.fail_pipeline(&e),
-    };
+        }) {
+            Ok(r) => r,
+            Err(e) => return report.fail_pipeline(&e),
+        };
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }
@@ -530,7 +478,7 @@ pub fn run(a: &SimulateArgs) -> Outcome {
         Ok(pair) => pair,
         Err(o) => return o,
     };
-    let written = write_set(staging.path(), &run, !a.no_plots)
+    let written = write_set(staging.path(), &run, (!a.no_plots).then_some(&plot_options))
         .and_then(|()| staging.commit(&RUN_FILES).map_err(|e| e.to_string()));
     if let Err(e) = written {
         let text = format!(

@@ -4,15 +4,14 @@
 
 use super::json::Reporter;
 use super::{emit_then, quantity, ModelArgs, Outcome};
+use crate::model::kinematics::MeshKinematics;
+use crate::model::Table;
 use crate::output::{write_csv, Column};
 use crate::pipeline::budget::sample_count;
 use crate::pipeline::{Estimate, RunSettings};
 use crate::simulate::SimOptions;
 use clap::Args;
 use std::path::PathBuf;
-
-/// One plot panel: its label and its (name, values) lines.
-type Panel<'a> = (String, Vec<(&'a str, &'a [f64])>);
 
 /// Arguments of `gearc stiffness`.
 #[derive(Args, Debug)]
@@ -110,32 +109,112 @@ pub fn run(a: &StiffnessArgs) -> Outcome {
     if let Err(e) = written {
         return report.fail_plain("output", &e, Outcome::OutputFailed);
     }
-    let panels: Vec<Panel> = cols[1..]
+    let shown: Vec<(&Table, &MeshKinematics)> = p
+        .model
+        .meshes
         .iter()
-        .map(|c| {
-            (
-                format!("{} [N/m]", c.name),
-                vec![(c.name.as_str(), c.values.as_slice())],
-            )
-        })
+        .zip(p.system.tables.iter().zip(&p.system.mesh_kinematics))
+        .filter(|(mesh, _)| a.mesh.is_empty() || a.mesh.contains(&mesh.name))
+        .map(|(_, pair)| pair)
         .collect();
-    let panel_refs: Vec<crate::plot::TablePanel> = panels
-        .iter()
-        .map(|(label, lines)| crate::plot::TablePanel {
-            y_label: label,
-            lines,
-        })
-        .collect();
-    if let Err(e) = crate::plot::plot_tables(
-        &a.out.join("stiffness"),
-        &format!("{}: mesh stiffness", p.model.name),
-        &t,
-        "Time [s]",
-        &panel_refs,
-    ) {
+    let context = super::run_plots::title_context(
+        &p.model.name,
+        p.model.case_label().as_deref(),
+        &a.model.sets,
+    );
+    if let Err(e) = plot_stiffness(&a.out, &context, &t, &cols[1..], &shown) {
         eprintln!("warning: plot: {e}");
     }
     finish(a, t_end, &cols[1..])
+}
+
+/// Plots the tables against tooth cycles (mesh periods since t = 0) when every mesh shown
+/// has one mesh frequency, else against time, with each mesh's passages of its odd tooth
+/// cycles ([`Table::odd_cycles`]: a cracked tooth in mesh) shaded.
+fn plot_stiffness(
+    out: &std::path::Path,
+    context: &str,
+    t: &[f64],
+    cols: &[Column],
+    shown: &[(&Table, &MeshKinematics)],
+) -> Result<(), crate::plot::PlotError> {
+    let f0 = shown.first().map_or(f64::NAN, |(_, k)| k.frequency);
+    let one_frequency = f0 > 0.0
+        && shown
+            .iter()
+            .all(|(_, k)| (k.frequency - f0).abs() <= 1e-9 * f0);
+    let (x, x_label): (Vec<f64>, &str) = if one_frequency {
+        (
+            t.iter().map(|&ti| f0 * ti).collect(),
+            "Tooth cycle (mesh periods since t = 0)",
+        )
+    } else {
+        (t.to_vec(), "Time [s]")
+    };
+    let t_end = t.last().copied().unwrap_or(0.0);
+    let spans: Vec<Vec<(f64, f64)>> = shown
+        .iter()
+        .map(|(table, kin)| {
+            let to_x = |u: f64| {
+                let time = (u - kin.phase) / kin.frequency;
+                if one_frequency {
+                    f0 * time
+                } else {
+                    time
+                }
+            };
+            odd_passages(table, kin, t_end)
+                .into_iter()
+                .map(|(u0, u1)| (to_x(u0), to_x(u1)))
+                .collect()
+        })
+        .collect();
+    let labels: Vec<String> = cols.iter().map(|c| format!("{} [N/m]", c.name)).collect();
+    let lines: Vec<[(&str, &[f64]); 1]> = cols
+        .iter()
+        .map(|c| [(c.name.as_str(), c.values.as_slice())])
+        .collect();
+    let panels: Vec<crate::plot::TablePanel> = labels
+        .iter()
+        .zip(&lines)
+        .zip(&spans)
+        .map(|((label, lines), spans)| crate::plot::TablePanel {
+            y_label: label,
+            lines,
+            spans,
+        })
+        .collect();
+    crate::plot::plot_tables(
+        &out.join("stiffness"),
+        &format!("Mesh stiffness: {context}"),
+        &x,
+        x_label,
+        &panels,
+    )
+    .map(|_| ())
+}
+
+/// The table positions `[u0, u1)` within `[0, t_end]` of the mesh's run where the table
+/// is in one of its odd cycles.
+fn odd_passages(table: &Table, kin: &MeshKinematics, t_end: f64) -> Vec<(f64, f64)> {
+    let odd = table.odd_cycles();
+    if odd.is_empty() || !kin.frequency.is_finite() || kin.frequency <= 0.0 {
+        return Vec::new();
+    }
+    let (start, end) = (kin.position(0.0), kin.position(t_end));
+    let first_period = (start / table.period).floor() as i64;
+    let last_period = (end / table.period).floor() as i64;
+    let mut out = Vec::new();
+    for k in first_period..=last_period {
+        for &c in &odd {
+            let u0 = k as f64 * table.period + c as f64;
+            let (u0, u1) = (u0.max(start), (u0 + 1.0).min(end));
+            if u1 > u0 {
+                out.push((u0, u1));
+            }
+        }
+    }
+    out
 }
 
 /// The report of the tables written: one line per mesh (its range), or the JSON

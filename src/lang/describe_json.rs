@@ -181,7 +181,7 @@ pub fn describe_value(m: &InstanceModel) -> Value {
             "model": m.name,
             "files": m.files,
             "case": m.case,
-            "cases": m.cases,
+            "cases": m.cases.iter().map(|c| &c.name).collect::<Vec<_>>(),
             "frames": frames,
             "bodies": bodies(m),
             "bearings": bearings(m),

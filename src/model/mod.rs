@@ -69,9 +69,35 @@ pub struct InstanceModel {
     /// The case chosen (`--case`), if any.
     pub case: Option<String>,
     /// Every case the model file declares, in order.
-    pub cases: Vec<String>,
+    pub cases: Vec<CaseDecl>,
     /// Simulation defaults the model file states (CLI flags override them).
     pub simulation: SimulationDefaults,
+}
+
+/// A case the model file declares: its name and doc string (`case 2 "planet bearings"`).
+#[derive(Clone, Debug, Serialize)]
+pub struct CaseDecl {
+    /// Its name (`2`, `healthy`).
+    pub name: String,
+    /// Its doc string, if any.
+    pub doc: Option<String>,
+}
+
+impl InstanceModel {
+    /// The chosen case's name and doc string, `2 (planet bearings)`, for titles and
+    /// legends; `None` when no case is chosen.
+    pub fn case_label(&self) -> Option<String> {
+        let name = self.case.as_deref()?;
+        let doc = self
+            .cases
+            .iter()
+            .find(|c| c.name == name)
+            .and_then(|c| c.doc.as_deref());
+        Some(match doc {
+            Some(d) => format!("{name} ({d})"),
+            None => name.to_string(),
+        })
+    }
 }
 
 /// A reference frame: the ground or a frame rotating about the z axis.

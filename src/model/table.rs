@@ -176,6 +176,41 @@ impl Table {
     pub fn max(&self) -> f64 {
         self.y.iter().copied().fold(f64::NEG_INFINITY, f64::max)
     }
+
+    /// The whole cycles `c` (in `[0, period)`, `period` a whole number of at least 2)
+    /// whose shape over `[c, c + 1)` differs from the cycle-by-cycle median by more than
+    /// 1e-6 of the table's largest magnitude: in a mesh table over a gear's turn, the
+    /// tooth cycles of a damaged tooth. Empty for a one-cycle table or identical cycles.
+    pub fn odd_cycles(&self) -> Vec<usize> {
+        const POINTS: usize = 32;
+        let cycles = self.period.round();
+        if cycles < 2.0 || (self.period - cycles).abs() > 1e-9 * cycles {
+            return Vec::new();
+        }
+        let n = cycles as usize;
+        let shape = |c: usize| -> Vec<f64> {
+            (0..POINTS)
+                .map(|j| self.eval(c as f64 + (j as f64 + 0.5) / POINTS as f64))
+                .collect()
+        };
+        let shapes: Vec<Vec<f64>> = (0..n).map(shape).collect();
+        let median: Vec<f64> = (0..POINTS)
+            .map(|j| {
+                let mut v: Vec<f64> = shapes.iter().map(|s| s[j]).collect();
+                v.sort_by(f64::total_cmp);
+                v[n / 2]
+            })
+            .collect();
+        let scale = self.y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        (0..n)
+            .filter(|&c| {
+                shapes[c]
+                    .iter()
+                    .zip(&median)
+                    .any(|(a, m)| (a - m).abs() > 1e-6 * scale)
+            })
+            .collect()
+    }
 }
 
 fn lerp(x0: f64, y0: f64, x1: f64, y1: f64, p: f64) -> (f64, f64) {
@@ -193,6 +228,22 @@ mod tests {
     fn square() -> Table {
         // 2 on [0, 0.6), 1 on [0.6, 1): a one/two tooth-pair shape.
         Table::new(1.0, vec![0.0, 0.6, 0.6, 1.0], vec![2.0, 2.0, 1.0, 1.0]).unwrap()
+    }
+
+    #[test]
+    fn odd_cycles_are_the_ones_unlike_the_rest() {
+        // Four tooth cycles of the square shape; cycle 2 lowered in its first half.
+        let mut x = Vec::new();
+        let mut y = Vec::new();
+        for c in 0..4 {
+            let c0 = c as f64;
+            let low = if c == 2 { 0.5 } else { 0.0 };
+            x.extend([c0, c0 + 0.6, c0 + 0.6, c0 + 1.0]);
+            y.extend([2.0 - low, 2.0 - low, 1.0, 1.0]);
+        }
+        let t = Table::new(4.0, x, y).unwrap();
+        assert_eq!(t.odd_cycles(), vec![2]);
+        assert!(square().odd_cycles().is_empty());
     }
 
     #[test]

@@ -79,9 +79,70 @@ pub(super) fn tick_label(v: f64, axis_width: f64) -> String {
     }
 }
 
+/// Units whose leading symbol takes an SI prefix on a plot axis: the symbol (up to the
+/// first `/`, `*`, `^` or space) must be one of these, with no exponent of its own.
+const PREFIXABLE: [&str; 10] = ["m", "N", "Pa", "Hz", "rad", "s", "J", "W", "V", "A"];
+
+/// The SI prefixes an axis may use, with their powers of ten.
+const PREFIXES: [(i32, &str); 8] = [
+    (-12, "p"),
+    (-9, "n"),
+    (-6, "\u{b5}"),
+    (-3, "m"),
+    (0, ""),
+    (3, "k"),
+    (6, "M"),
+    (9, "G"),
+];
+
+/// The factor to multiply values by and the prefixed unit that make an axis whose largest
+/// magnitude is `max_abs` read between 1 and 1000 (`2.3e-6 m` -> `2.3 µm`, `4e8
+/// N/m` -> `400 MN/m`); `(1, unit)` for a unit that takes no prefix (`1`, `deg`, `kg`,
+/// `m^2`) or a magnitude that is zero or not finite.
+pub(super) fn si_prefix(unit: &str, max_abs: f64) -> (f64, String) {
+    let symbol_end = unit.find(['/', '*', '^', ' ']).unwrap_or(unit.len());
+    let (symbol, rest) = unit.split_at(symbol_end);
+    let takes = PREFIXABLE.contains(&symbol) && !rest.starts_with('^');
+    if !takes || !max_abs.is_finite() || max_abs <= 0.0 {
+        return (1.0, unit.to_string());
+    }
+    let power = (3.0 * (max_abs.log10() / 3.0).floor()) as i32;
+    let (p, prefix) = PREFIXES
+        .iter()
+        .copied()
+        .min_by_key(|(p, _)| (p - power).abs())
+        .unwrap_or((0, ""));
+    (10f64.powi(-p), format!("{prefix}{unit}"))
+}
+
+/// Splits an axis label `quantity [unit]` into the quantity and the unit.
+pub(super) fn split_unit(label: &str) -> Option<(&str, &str)> {
+    let inner = label.strip_suffix(']')?;
+    let open = inner.rfind('[')?;
+    Some((inner[..open].trim_end(), &inner[open + 1..]))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn axes_take_the_prefix_that_reads_between_one_and_a_thousand() {
+        let (f, u) = si_prefix("m", 2.3e-6);
+        assert_eq!(u, "\u{b5}m");
+        assert!((2.3e-6 * f - 2.3).abs() < 1e-12);
+        assert_eq!(si_prefix("N/m", 4e8).1, "MN/m");
+        assert_eq!(si_prefix("N/m", 1.2e9).1, "GN/m");
+        assert_eq!(si_prefix("m/s^2", 0.02).1, "mm/s^2");
+        assert_eq!(si_prefix("m", 5.0), (1.0, "m".to_string()));
+        assert_eq!(si_prefix("m^2", 1e-6), (1.0, "m^2".to_string()));
+        assert_eq!(si_prefix("1", 1e-6), (1.0, "1".to_string()));
+        assert_eq!(si_prefix("deg", 1e-6), (1.0, "deg".to_string()));
+        assert_eq!(si_prefix("m", 0.0), (1.0, "m".to_string()));
+        assert_eq!(si_prefix("m", 1e-20).1, "pm");
+        assert_eq!(split_unit("k_sp [N/m]"), Some(("k_sp", "N/m")));
+        assert_eq!(split_unit("RMS"), None);
+    }
 
     #[test]
     fn span_ignores_non_finite_values() {

@@ -3,7 +3,9 @@
 //! shapes (each body a circle at its place in the plane, its displacement an arrow, its
 //! rotation an arc at the rim).
 
-use super::{chart_on, configure_axes, ensure_font, render, DrawResult, Figure, PlotError};
+use super::{
+    chart_on, configure_axes, ensure_font, render, title_size, DrawResult, Figure, PlotError,
+};
 use super::{PlotFiles, CHART_HEIGHT, PALETTE, TITLE_HEIGHT, WIDTH};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -199,7 +201,7 @@ impl Figure for ShapeFigure<'_> {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let body = root.titled(self.title, ("sans-serif", 22))?;
+        let body = root.titled(self.title, ("sans-serif", title_size(self.title)))?;
         let extent = self
             .bodies
             .iter()

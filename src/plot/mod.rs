@@ -20,7 +20,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-use data::{decimate, finite_runs, padded, span, tick_label};
+use data::{decimate, finite_runs, padded, si_prefix, span, split_unit, tick_label};
 
 /// The font every plot uses, registered under the family name "sans-serif".
 const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
@@ -97,7 +97,12 @@ pub struct TablePanel<'a> {
     pub y_label: &'a str,
     /// The curves: legend label and values (one per x).
     pub lines: &'a [(&'a str, &'a [f64])],
+    /// Intervals of x to shade (e.g. the passages of a damaged tooth), with a note.
+    pub spans: &'a [(f64, f64)],
 }
+
+/// The note a panel with shaded intervals carries.
+const SPAN_NOTE: &str = "shaded: tooth cycles unlike the others";
 
 /// Time series, one stacked panel per series (`(name, unit, values)`), against time `t` in
 /// seconds. Each panel's axis reads `name [unit]`.
@@ -148,9 +153,18 @@ pub fn plot_tables(
             let lines = p
                 .lines
                 .iter()
-                .map(|(name, y)| line(name, x, y))
+                .enumerate()
+                .map(|(i, (name, y))| {
+                    line(name, x, y).map(|l| Line {
+                        look: Look::plain(i),
+                        ..l
+                    })
+                })
                 .collect::<Result<Vec<_>, _>>()?;
-            Panel::new(p.y_label.to_string(), lines)
+            Panel::new(p.y_label.to_string(), lines).map(|mut panel| {
+                panel.spans = p.spans.to_vec();
+                panel
+            })
         })
         .collect::<Result<Vec<_>, PlotError>>()?;
     render(
@@ -163,57 +177,114 @@ pub fn plot_tables(
     )
 }
 
-/// An amplitude spectrum from 0 to `f_max` Hz (all of it if `f_max` is not finite and
-/// positive), amplitude in `unit`, with a labelled vertical dashed line at each marker
-/// `(frequency, label)` that falls inside, e.g. the mesh frequency and its harmonics.
+/// The amplitude axis of a spectrum plot.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+pub enum SpectrumScale {
+    /// Amplitude in the signal's unit (with an SI prefix).
+    #[default]
+    Linear,
+    /// 20 log10 of the amplitude over the largest line plotted, floored at -120 dB.
+    Db,
+}
+
+/// What a spectrum plot shows besides the spectrum.
+#[derive(Clone, Copy, Debug)]
+pub struct SpectrumMarks<'a> {
+    /// The signal's unit.
+    pub unit: &'a str,
+    /// The window the spectrum was computed with, named on the amplitude axis.
+    pub window: &'a str,
+    /// Linear or dB amplitude.
+    pub scale: SpectrumScale,
+    /// Upper frequency, Hz (all of the spectrum if not finite and positive).
+    pub f_max: f64,
+    /// Labelled dashed lines, e.g. the mesh frequency and its harmonics.
+    pub lines: &'a [(f64, &'a str)],
+    /// Unlabelled dotted lines, e.g. the sidebands f_m +- k f_c.
+    pub sidebands: &'a [f64],
+}
+
+/// Floor of a dB spectrum below its largest line, dB.
+const DB_FLOOR: f64 = -120.0;
+
+/// An amplitude spectrum from 0 to `marks.f_max` Hz, linear or in dB, with a labelled
+/// vertical dashed line at each of `marks.lines` and a dotted one at each of
+/// `marks.sidebands` that falls inside; the window is named on the amplitude axis.
 pub fn plot_spectrum(
     path_stem: &Path,
     title: &str,
     freqs: &[f64],
     amps: &[f64],
-    unit: &str,
-    markers: &[(f64, &str)],
-    f_max: f64,
+    marks: &SpectrumMarks,
 ) -> Result<PlotFiles, PlotError> {
     let spectrum = line("the spectrum", freqs, amps)?;
-    let f_max = if f_max.is_finite() && f_max > 0.0 {
-        f_max
+    let f_max = if marks.f_max.is_finite() && marks.f_max > 0.0 {
+        marks.f_max
     } else {
         span(spectrum.points.iter().map(|p| p.0))
             .ok_or_else(|| PlotError::Empty("the spectrum has no finite frequencies".into()))?
             .1
     };
-    let points: Vec<(f64, f64)> = spectrum
+    let mut points: Vec<(f64, f64)> = spectrum
         .points
         .into_iter()
         .filter(|(f, a)| *f <= f_max && a.is_finite())
         .collect();
-    let a_max = span(points.iter().map(|p| p.1))
+    let a_max = span(points.iter().map(|p| p.1.abs()))
         .ok_or_else(|| {
             PlotError::Empty(format!("the spectrum has no finite line below {f_max} Hz"))
         })?
         .1;
-    let markers = markers
+    let window = marks.window;
+    let (y_label, y_range) = match marks.scale {
+        SpectrumScale::Linear => {
+            let (factor, unit) = si_prefix(marks.unit, a_max);
+            points.iter_mut().for_each(|p| p.1 *= factor);
+            let top = if a_max > 0.0 {
+                1.12 * a_max * factor
+            } else {
+                1.0
+            };
+            (format!("Amplitude [{unit}], {window} window"), (0.0, top))
+        }
+        SpectrumScale::Db => {
+            let (factor, unit) = si_prefix(marks.unit, a_max);
+            let reference = if a_max > 0.0 { a_max } else { 1.0 };
+            points
+                .iter_mut()
+                .for_each(|p| p.1 = (20.0 * (p.1.abs() / reference).log10()).max(DB_FLOOR));
+            let label = format!(
+                "Amplitude [dB re {} {unit}], {window} window",
+                tick_label(reference * factor, reference * factor)
+            );
+            (label, (DB_FLOOR, 10.0))
+        }
+    };
+    let inside = |f: &f64| f.is_finite() && *f >= 0.0 && *f <= f_max;
+    let lines = marks
+        .lines
         .iter()
-        .filter(|(f, _)| f.is_finite() && *f >= 0.0 && *f <= f_max)
+        .filter(|(f, _)| inside(f))
         .map(|(f, label)| (*f, label.to_string()))
         .collect();
+    let sidebands = marks.sidebands.iter().copied().filter(inside).collect();
     render(
         path_stem,
         &SpectrumFigure {
             title,
-            y_label: format!("Amplitude [{unit}]"),
+            y_label,
             points,
             f_max,
-            a_top: if a_max > 0.0 { 1.12 * a_max } else { 1.0 },
-            markers,
+            y_range,
+            markers: lines,
+            sidebands,
         },
     )
 }
 
 /// Trends of an indicator (`y_label`) against a sweep variable (`x_label`, e.g. crack
-/// level), one line with point markers per case and a legend. Each line's points are drawn
-/// in order of x.
+/// level), one line per case with its own colour and marker shape, and a legend. Each
+/// line's points are drawn in order of x.
 pub fn plot_trends<S: AsRef<str>>(
     path_stem: &Path,
     title: &str,
@@ -221,34 +292,147 @@ pub fn plot_trends<S: AsRef<str>>(
     lines: &[(S, Vec<(f64, f64)>)],
     y_label: &str,
 ) -> Result<PlotFiles, PlotError> {
+    plot_trends_with_reference(path_stem, title, x_label, lines, &[], y_label)
+}
+
+/// A published trend for [`plot_trends_with_reference`]: the index of the computed line
+/// it belongs to, its legend label and its points.
+pub type ReferenceLine<S> = (usize, S, Vec<(f64, f64)>);
+
+/// [`plot_trends`] with published values overlaid: each `(line, label, points)` of
+/// `reference` is drawn dashed with hollow markers in the colour and shape of
+/// `lines[line]`, so a case's computed and published trends read as a pair.
+pub fn plot_trends_with_reference<S: AsRef<str>>(
+    path_stem: &Path,
+    title: &str,
+    x_label: &str,
+    lines: &[(S, Vec<(f64, f64)>)],
+    reference: &[ReferenceLine<S>],
+    y_label: &str,
+) -> Result<PlotFiles, PlotError> {
     if lines.is_empty() {
         return Err(PlotError::Empty("no trend lines".into()));
     }
-    let lines = lines
-        .iter()
-        .map(|(label, points)| {
-            let mut points = points.clone();
-            points.sort_by(|a, b| a.0.total_cmp(&b.0));
-            Line {
+    let sorted = |points: &[(f64, f64)]| {
+        let mut points = points.to_vec();
+        points.sort_by(|a, b| a.0.total_cmp(&b.0));
+        points
+    };
+    let computed = lines.iter().enumerate().map(|(i, (label, points))| Line {
+        label: label.as_ref().to_string(),
+        points: sorted(points),
+        look: Look::marked(i, false),
+    });
+    let published =
+        reference
+            .iter()
+            .filter(|(i, _, _)| *i < lines.len())
+            .map(|(i, label, points)| Line {
                 label: label.as_ref().to_string(),
-                points,
-            }
-        })
-        .collect();
+                points: sorted(points),
+                look: Look::marked(*i, true),
+            });
     render(
         path_stem,
         &TrendFigure {
             title,
             x_label,
-            panel: Panel::new(y_label.to_string(), lines)?,
+            panel: Panel::new(y_label.to_string(), computed.chain(published).collect())?,
         },
     )
 }
 
-/// One curve: legend label and points (possibly non-finite; drawn as finite runs).
+/// One curve: legend label, points (possibly non-finite; drawn as finite runs) and look.
 struct Line {
     label: String,
     points: Vec<(f64, f64)>,
+    look: Look,
+}
+
+/// How a curve is drawn: its colour (an index into the palette), its marker shape (an
+/// index into [`MARKERS`]) if it has markers, and whether it is a published reference
+/// (dashed, hollow markers) rather than a computed result.
+#[derive(Clone, Copy, Debug)]
+struct Look {
+    colour: usize,
+    marker: Option<usize>,
+    reference: bool,
+}
+
+impl Look {
+    /// A plain line in the `i`-th colour.
+    fn plain(i: usize) -> Look {
+        Look {
+            colour: i,
+            marker: None,
+            reference: false,
+        }
+    }
+
+    /// The `i`-th colour and marker shape; dashed and hollow if `reference`.
+    fn marked(i: usize, reference: bool) -> Look {
+        Look {
+            colour: i,
+            marker: Some(i),
+            reference,
+        }
+    }
+
+    fn colour(&self) -> RGBColor {
+        PALETTE[self.colour % PALETTE.len()]
+    }
+}
+
+/// Marker shapes in order of use, as polygon vertices in pixels around the point: circle,
+/// square, triangle, diamond, inverted triangle, pentagon.
+const MARKERS: [&[(f64, f64)]; 6] = [
+    &[
+        (1.0, 0.0),
+        (0.866, 0.5),
+        (0.5, 0.866),
+        (0.0, 1.0),
+        (-0.5, 0.866),
+        (-0.866, 0.5),
+        (-1.0, 0.0),
+        (-0.866, -0.5),
+        (-0.5, -0.866),
+        (0.0, -1.0),
+        (0.5, -0.866),
+        (0.866, -0.5),
+    ],
+    &[(0.8, 0.8), (-0.8, 0.8), (-0.8, -0.8), (0.8, -0.8)],
+    &[(0.0, -1.1), (1.0, 0.7), (-1.0, 0.7)],
+    &[(0.0, -1.2), (1.0, 0.0), (0.0, 1.2), (-1.0, 0.0)],
+    &[(0.0, 1.1), (1.0, -0.7), (-1.0, -0.7)],
+    &[
+        (0.0, -1.1),
+        (1.05, -0.34),
+        (0.65, 0.89),
+        (-0.65, 0.89),
+        (-1.05, -0.34),
+    ],
+];
+
+/// Marker radius, pixels.
+const MARKER_SIZE: f64 = 4.5;
+
+/// The vertices of marker `shape`, in pixels; closed (first vertex repeated) for an
+/// outline.
+fn marker_vertices(shape: usize, closed: bool) -> Vec<(i32, i32)> {
+    let v = MARKERS[shape % MARKERS.len()];
+    let mut out: Vec<(i32, i32)> = v
+        .iter()
+        .map(|(x, y)| {
+            (
+                (x * MARKER_SIZE).round() as i32,
+                (y * MARKER_SIZE).round() as i32,
+            )
+        })
+        .collect();
+    if closed {
+        out.push(out[0]);
+    }
+    out
 }
 
 /// Pairs `x` with `y`, checking the lengths.
@@ -263,6 +447,7 @@ fn line(label: &str, x: &[f64], y: &[f64]) -> Result<Line, PlotError> {
     Ok(Line {
         label: label.to_string(),
         points: x.iter().copied().zip(y.iter().copied()).collect(),
+        look: Look::plain(0),
     })
 }
 
@@ -270,6 +455,8 @@ fn line(label: &str, x: &[f64], y: &[f64]) -> Result<Line, PlotError> {
 struct Panel {
     y_label: String,
     lines: Vec<Line>,
+    /// Intervals of x shaded behind the curves.
+    spans: Vec<(f64, f64)>,
     x_range: (f64, f64),
     y_range: (f64, f64),
 }
@@ -288,11 +475,26 @@ impl Panel {
                 "'{y_label}' has no finite points"
             )));
         };
+        // An SI prefix on the unit, so the axis reads 2.3 µm rather than 2.3e-6 m.
+        let (factor, y_label) = match split_unit(&y_label) {
+            Some((quantity, unit)) => {
+                let (factor, unit) = si_prefix(unit, y.0.abs().max(y.1.abs()));
+                (factor, format!("{quantity} [{unit}]"))
+            }
+            None => (1.0, y_label),
+        };
+        let mut lines = lines;
+        if factor != 1.0 {
+            for l in &mut lines {
+                l.points.iter_mut().for_each(|p| p.1 *= factor);
+            }
+        }
         Ok(Panel {
             y_label,
             lines,
+            spans: Vec::new(),
             x_range: padded(x, 0.0),
-            y_range: padded(y, 0.05),
+            y_range: padded((y.0 * factor, y.1 * factor), 0.05),
         })
     }
 }
@@ -324,14 +526,14 @@ impl Figure for Stacked<'_> {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let body = root.titled(self.title, ("sans-serif", 22))?;
+        let body = root.titled(self.title, ("sans-serif", title_size(self.title)))?;
         for (area, panel) in body
             .split_evenly((self.panels.len(), 1))
             .iter()
             .zip(&self.panels)
         {
             let legend = panel.lines.len() > 1;
-            draw_chart(area, panel, panel.x_range, self.x_label, legend, false)?;
+            draw_chart(area, panel, panel.x_range, self.x_label, legend)?;
         }
         Ok(())
     }
@@ -350,21 +552,22 @@ impl Figure for TrendFigure<'_> {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let body = root.titled(self.title, ("sans-serif", 22))?;
+        let body = root.titled(self.title, ("sans-serif", title_size(self.title)))?;
         // Room for the markers at the ends.
         let x_range = padded(self.panel.x_range, 0.03);
-        draw_chart(&body, &self.panel, x_range, self.x_label, true, true)
+        draw_chart(&body, &self.panel, x_range, self.x_label, true)
     }
 }
 
-/// An amplitude spectrum with labelled dashed markers.
+/// An amplitude spectrum with labelled dashed markers and dotted sideband markers.
 struct SpectrumFigure<'a> {
     title: &'a str,
     y_label: String,
     points: Vec<(f64, f64)>,
     f_max: f64,
-    a_top: f64,
+    y_range: (f64, f64),
     markers: Vec<(f64, String)>,
+    sidebands: Vec<f64>,
 }
 
 impl Figure for SpectrumFigure<'_> {
@@ -373,26 +576,44 @@ impl Figure for SpectrumFigure<'_> {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let body = root.titled(self.title, ("sans-serif", 22))?;
-        let mut chart = chart_on(&body, (0.0, self.f_max), (0.0, self.a_top))?;
+        let body = root.titled(self.title, ("sans-serif", title_size(self.title)))?;
+        let (y0, top) = self.y_range;
+        let mut chart = chart_on(&body, (0.0, self.f_max), (y0, top))?;
         configure_axes(&mut chart, "Frequency [Hz]", &self.y_label)?;
+        let sideband_style = PALETTE[1].mix(0.7).stroke_width(1);
+        let sideband_top = y0 + 0.8 * (top - y0);
+        for f in &self.sidebands {
+            chart.draw_series(DashedLineSeries::new(
+                vec![(*f, y0), (*f, sideband_top)],
+                2,
+                3,
+                sideband_style,
+            ))?;
+        }
         let marker_style = RGBColor(110, 110, 110).stroke_width(1);
         for (f, label) in &self.markers {
             chart.draw_series(DashedLineSeries::new(
-                vec![(*f, 0.0), (*f, self.a_top)],
+                vec![(*f, y0), (*f, top)],
                 6,
                 4,
                 marker_style,
             ))?;
             chart.draw_series(std::iter::once(
-                EmptyElement::at((*f, self.a_top))
-                    + Text::new(label.clone(), (3, 2), ("sans-serif", 13)),
+                EmptyElement::at((*f, top)) + Text::new(label.clone(), (3, 2), ("sans-serif", 13)),
             ))?;
         }
         chart.draw_series(LineSeries::new(
             decimate(&self.points, 2 * WIDTH as usize),
             PALETTE[0].stroke_width(1),
         ))?;
+        if !self.sidebands.is_empty() {
+            let (w, h) = body.dim_in_pixel();
+            body.draw(&Text::new(
+                "dotted: sidebands",
+                (w as i32 - 150, (h - X_LABEL_AREA - MARGIN - 22) as i32),
+                ("sans-serif", 13).into_font().color(&PALETTE[1]),
+            ))?;
+        }
         Ok(())
     }
 }
@@ -404,7 +625,6 @@ fn draw_chart<DB: DrawingBackend>(
     x_range: (f64, f64),
     x_label: &str,
     legend: bool,
-    markers: bool,
 ) -> DrawResult<DB> {
     let (y0, mut y1) = panel.y_range;
     if legend {
@@ -420,19 +640,25 @@ fn draw_chart<DB: DrawingBackend>(
     }
     let mut chart = chart_on(area, x_range, (y0, y1))?;
     configure_axes(&mut chart, x_label, &panel.y_label)?;
-    for (i, l) in panel.lines.iter().enumerate() {
-        let style = PALETTE[i % PALETTE.len()].stroke_width(1);
-        let point_size = if markers { 3 } else { 0 };
-        for (k, run) in finite_runs(&l.points).enumerate() {
-            let series =
-                LineSeries::new(decimate(run, 2 * WIDTH as usize), style).point_size(point_size);
-            let drawn = chart.draw_series(series)?;
-            if legend && k == 0 {
-                drawn
-                    .label(l.label.as_str())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-            }
-        }
+    let shade = RGBColor(230, 60, 60).mix(0.18).filled();
+    let visible = panel
+        .spans
+        .iter()
+        .map(|&(a, b)| (a.max(x_range.0), b.min(x_range.1)))
+        .filter(|(a, b)| b > a);
+    chart.draw_series(visible.map(|(a, b)| Rectangle::new([(a, y0), (b, y1)], shade)))?;
+    if !panel.spans.is_empty() {
+        chart.draw_series(std::iter::once(
+            EmptyElement::at((x_range.0, y1))
+                + Text::new(
+                    SPAN_NOTE,
+                    (6, 4),
+                    ("sans-serif", 12).into_font().color(&RGBColor(180, 40, 40)),
+                ),
+        ))?;
+    }
+    for l in &panel.lines {
+        draw_line(&mut chart, l, legend)?;
     }
     if legend {
         chart
@@ -442,6 +668,61 @@ fn draw_chart<DB: DrawingBackend>(
             .border_style(BLACK)
             .label_font(("sans-serif", 13))
             .draw()?;
+    }
+    Ok(())
+}
+
+/// Draws one curve (its finite runs, solid or dashed, and its markers) with its legend
+/// entry.
+fn draw_line<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    l: &Line,
+    legend: bool,
+) -> DrawResult<DB> {
+    let colour = l.look.colour();
+    let style = colour.stroke_width(1);
+    for (k, run) in finite_runs(&l.points).enumerate() {
+        let run = decimate(run, 2 * WIDTH as usize);
+        let drawn = if l.look.reference {
+            chart.draw_series(DashedLineSeries::new(run, 5, 4, style))?
+        } else {
+            chart.draw_series(LineSeries::new(run, style))?
+        };
+        if legend && k == 0 {
+            let marker = l.look.marker.map(|m| marker_vertices(m, l.look.reference));
+            let hollow = l.look.reference;
+            drawn.label(l.label.as_str()).legend(move |(x, y)| {
+                let at = EmptyElement::at((x + 10, y))
+                    + PathElement::new(vec![(-10, 0), (10, 0)], style);
+                let shape = marker.clone().unwrap_or_default();
+                let fill = if hollow {
+                    colour.mix(0.0).filled()
+                } else {
+                    colour.filled()
+                };
+                at + Polygon::new(shape.clone(), fill) + PathElement::new(shape, style)
+            });
+        }
+    }
+    if let Some(m) = l.look.marker {
+        let finite = l
+            .points
+            .iter()
+            .copied()
+            .filter(|(x, y)| x.is_finite() && y.is_finite());
+        if l.look.reference {
+            let outline = marker_vertices(m, true);
+            chart.draw_series(finite.map(|p| {
+                EmptyElement::at(p)
+                    + Polygon::new(outline.clone(), WHITE.filled())
+                    + PathElement::new(outline.clone(), colour.stroke_width(2))
+            }))?;
+        } else {
+            let shape = marker_vertices(m, false);
+            chart.draw_series(
+                finite.map(|p| EmptyElement::at(p) + Polygon::new(shape.clone(), colour.filled())),
+            )?;
+        }
     }
     Ok(())
 }
@@ -480,6 +761,13 @@ fn configure_axes<DB: DrawingBackend>(
         .x_label_formatter(&|v| tick_label(*v, x_width))
         .y_label_formatter(&|v| tick_label(*v, y_width))
         .draw()
+}
+
+/// The title's font size, pixels: 22, smaller for a title too long for the figure's
+/// width at that size (down to 12).
+fn title_size(title: &str) -> f64 {
+    let fits = 1.9 * WIDTH as f64 / title.chars().count().max(1) as f64;
+    fits.clamp(12.0, 22.0)
 }
 
 /// Registers the bundled font once per process; every later call reports the first result.
@@ -580,8 +868,8 @@ mod tests {
         let svg = check_files(&files);
         for label in [
             "Summed displacement",
-            "x_signal [m]",
-            "y_signal [m]",
+            "x_signal [\u{b5}m]",
+            "y_signal [\u{b5}m]",
             "Time [s]",
         ] {
             assert!(svg.contains(label), "SVG lacks {label}");
@@ -596,21 +884,82 @@ mod tests {
             .iter()
             .map(|f| 1e-6 / (1.0 + (f - 11.97f64).powi(2)))
             .collect();
+        let marks = SpectrumMarks {
+            unit: "m",
+            window: "Hann",
+            scale: SpectrumScale::Linear,
+            f_max: 60.0,
+            lines: &[(11.97, "f_m"), (23.94, "2f_m"), (400.0, "far")],
+            sidebands: &[11.8, 12.1],
+        };
         let files = plot_spectrum(
             &dir.path().join("spectrum"),
             "Spectrum of x_signal",
             &freqs,
             &amps,
-            "m",
-            &[(11.97, "f_m"), (23.94, "2f_m"), (400.0, "far")],
-            60.0,
+            &marks,
         )
         .unwrap();
         let svg = check_files(&files);
-        for label in ["Frequency [Hz]", "Amplitude [m]", "f_m", "2f_m"] {
+        for label in [
+            "Frequency [Hz]",
+            // The largest line, 0.9991e-6 m, reads in nanometres.
+            "Amplitude [nm], Hann window",
+            "f_m",
+            "2f_m",
+            "dotted: sidebands",
+        ] {
             assert!(svg.contains(label), "SVG lacks {label}");
         }
         assert!(!svg.contains(">far<"), "a marker beyond f_max was drawn");
+        let db = SpectrumMarks {
+            scale: SpectrumScale::Db,
+            sidebands: &[],
+            ..marks
+        };
+        let files = plot_spectrum(&dir.path().join("db"), "dB", &freqs, &amps, &db).unwrap();
+        let svg = check_files(&files);
+        assert!(
+            svg.contains("Amplitude [dB re 999.1 nm], Hann window"),
+            "dB axis label"
+        );
+        assert!(!svg.contains("dotted: sidebands"));
+    }
+
+    #[test]
+    fn trends_overlay_published_values_with_the_line_they_belong_to() {
+        let dir = tempfile::tempdir().unwrap();
+        let lines = vec![("case 1".to_string(), vec![(0.0, 1e-6), (0.5, 1.4e-6)])];
+        let published = vec![(
+            0,
+            "case 1, thesis".to_string(),
+            vec![(0.0, 1.02e-6), (0.5, 1.35e-6)],
+        )];
+        let files = plot_trends_with_reference(
+            &dir.path().join("trend"),
+            "RMS",
+            "crack",
+            &lines,
+            &published,
+            "RMS [m]",
+        )
+        .unwrap();
+        let svg = check_files(&files);
+        for label in ["case 1", "case 1, thesis", "RMS [\u{b5}m]"] {
+            assert!(svg.contains(label), "SVG lacks {label}");
+        }
+        // A reference for a line that does not exist is left out, not an error.
+        let stray = vec![(3, "case 9, thesis".to_string(), vec![(0.0, 1.0)])];
+        let files = plot_trends_with_reference(
+            &dir.path().join("stray"),
+            "RMS",
+            "crack",
+            &lines,
+            &stray,
+            "RMS [m]",
+        )
+        .unwrap();
+        assert!(!check_files(&files).contains("case 9"));
     }
 
     #[test]
@@ -655,16 +1004,24 @@ mod tests {
                 TablePanel {
                     y_label: "k_sp [N/m]",
                     lines: &[("healthy", &healthy), ("cracked", &cracked)],
+                    spans: &[(0.2, 0.3)],
                 },
                 TablePanel {
                     y_label: "k_rp [N/m]",
                     lines: &[("healthy", &healthy)],
+                    spans: &[],
                 },
             ],
         )
         .unwrap();
         let svg = check_files(&files);
-        for label in ["Mesh cycle [-]", "k_sp [N/m]", "k_rp [N/m]", "cracked"] {
+        for label in [
+            "Mesh cycle [-]",
+            "k_sp [MN/m]",
+            "k_rp [MN/m]",
+            "cracked",
+            SPAN_NOTE,
+        ] {
             assert!(svg.contains(label), "SVG lacks {label}");
         }
     }
@@ -690,7 +1047,20 @@ mod tests {
             Err(PlotError::LengthMismatch { .. })
         ));
         assert!(matches!(
-            plot_spectrum(&stem, "s", &[], &[], "m", &[], 10.0),
+            plot_spectrum(
+                &stem,
+                "s",
+                &[],
+                &[],
+                &SpectrumMarks {
+                    unit: "m",
+                    window: "Hann",
+                    scale: SpectrumScale::Linear,
+                    f_max: 10.0,
+                    lines: &[],
+                    sidebands: &[],
+                }
+            ),
             Err(PlotError::Empty(_))
         ));
         let no_lines: [(&str, Vec<(f64, f64)>); 0] = [];
@@ -705,6 +1075,7 @@ mod tests {
                 &t,
                 "x",
                 &[TablePanel {
+                    spans: &[],
                     y_label: "k",
                     lines: &[]
                 }]

@@ -3,7 +3,10 @@
 use super::reference::RunSelector;
 use super::runs::{find, selector_keys, RunMetrics};
 use super::{Check, RegressError, Regression, Status, Tolerance, Val};
-use crate::plot::{plot_spectrum, plot_time_series, plot_trends};
+use crate::plot::{
+    plot_spectrum, plot_time_series, plot_trends_with_reference, ReferenceLine, SpectrumMarks,
+    SpectrumScale,
+};
 use crate::signal::{Spectrum, Window};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -756,9 +759,14 @@ fn plots(r: &Regression, dir: &Path) -> Result<Vec<(String, String)>, crate::plo
             &title,
             &spec.freqs,
             &spec.amps,
-            "m",
-            &marks,
-            f_max,
+            &SpectrumMarks {
+                unit: "m",
+                window: "Hann",
+                scale: SpectrumScale::Linear,
+                f_max,
+                lines: &marks,
+                sidebands: &[],
+            },
         )?;
         out.push((title, format!("{file}.png")));
     }
@@ -766,7 +774,46 @@ fn plots(r: &Regression, dir: &Path) -> Result<Vec<(String, String)>, crate::plo
     Ok(out)
 }
 
-/// The report's metrics against its trend parameter, one line per case.
+/// The published values of `measure` against `param` in `case`: the rows of every entry
+/// bound to that signal and indicator with `param` as its one set parameter, as
+/// `(param, value)` points.
+fn published_trend(
+    r: &Regression,
+    measure: &crate::regress::reference::Measure,
+    param: &str,
+    case: &str,
+) -> Vec<(f64, f64)> {
+    let window = |w: &Option<String>| w.clone().unwrap_or_else(|| "flattop".into());
+    let mut pts: Vec<(f64, f64)> = r
+        .reference
+        .values
+        .iter()
+        .filter(|v| {
+            v.binds.iter().any(|b| {
+                b.signal.as_deref() == Some(measure.signal.as_str())
+                    && b.indicator.as_deref() == Some(measure.indicator.as_str())
+                    && b.mesh == measure.mesh
+                    && b.harmonic == measure.harmonic
+                    && window(&b.window) == window(&measure.window)
+                    && b.set.len() == 1
+                    && b.set[0] == param
+                    && b.reference.is_none()
+                    && b.column.is_none()
+            })
+        })
+        .flat_map(|v| v.by_case.iter())
+        .filter(|(c, _)| c == case)
+        .flat_map(|(_, rows)| rows.iter())
+        .filter(|row| row.len() == 2)
+        .map(|row| (row[0].value, row[1].value))
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    pts.dedup_by(|a, b| a.0 == b.0);
+    pts
+}
+
+/// The report's metrics against its trend parameter, one line per case, with the
+/// published values of the same case overlaid.
 fn trend_plots(
     r: &Regression,
     dir: &Path,
@@ -806,9 +853,20 @@ fn trend_plots(
         if lines.is_empty() {
             continue;
         }
-        let title = format!("{label} against {param}");
+        let source = r.reference.report.source_label.as_str();
+        let published: Vec<ReferenceLine<String>> = cases
+            .iter()
+            .filter(|case| lines.iter().any(|(l, _)| *l == format!("case {case}")))
+            .enumerate()
+            .map(|(i, case)| {
+                let pts = published_trend(r, m, param, case);
+                (i, format!("case {case}, {source}"), pts)
+            })
+            .filter(|(_, _, pts)| !pts.is_empty())
+            .collect();
+        let title = format!("{label} against {param}: gearc (solid) and {source} (dashed, hollow)");
         let file = format!("trend_{name}");
-        plot_trends(&dir.join(&file), &title, param, &lines, &label)?;
+        plot_trends_with_reference(&dir.join(&file), &title, param, &lines, &published, &label)?;
         out.push((title, format!("{file}.png")));
     }
     Ok(out)

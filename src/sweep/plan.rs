@@ -59,9 +59,11 @@ pub struct Plan {
     /// The SI unit of each parameter column whose values are all plain numbers (SI, as
     /// `--set` reads them); a column with a value written with its unit holds text.
     pub axis_units: Vec<(String, String)>,
-    /// The outputs whose trends are plotted: the model's primary outputs in the table,
-    /// else the table's first output.
+    /// The outputs whose trends are plotted: those of `--outputs`, else the model's
+    /// primary outputs in the table, else the table's first output.
     pub trend_outputs: Vec<String>,
+    /// Each declared case's doc string, by case name, for the trend legends.
+    pub case_docs: std::collections::BTreeMap<String, String>,
     /// The stiffness tables computed so far, shared by the plan's loads and every run.
     pub stiffness: std::sync::Arc<crate::mesh_stiffness::StiffnessCache>,
 }
@@ -188,14 +190,19 @@ pub fn plan(req: &SweepRequest) -> Result<Plan, SweepError> {
     for r in &mut whole {
         r.sets.extend(req.fixed.iter().cloned());
     }
+    // The outputs the user named, else the model's primary outputs in the table.
     let in_table = |n: &String| outputs.iter().any(|(o, _)| o == n);
-    let mut trend_outputs: Vec<String> = base_model
-        .outputs
-        .iter()
-        .filter(|o| o.primary)
-        .map(|o| o.name.clone())
-        .filter(in_table)
-        .collect();
+    let mut trend_outputs: Vec<String> = if req.outputs.is_empty() {
+        base_model
+            .outputs
+            .iter()
+            .filter(|o| o.primary)
+            .map(|o| o.name.clone())
+            .filter(in_table)
+            .collect()
+    } else {
+        req.outputs.to_vec()
+    };
     if trend_outputs.is_empty() {
         trend_outputs.extend(outputs.first().map(|(n, _)| n.clone()));
     }
@@ -229,6 +236,11 @@ pub fn plan(req: &SweepRequest) -> Result<Plan, SweepError> {
         outputs,
         axis_units,
         trend_outputs,
+        case_docs: base_model
+            .cases
+            .iter()
+            .filter_map(|c| Some((c.name.clone(), c.doc.clone()?)))
+            .collect(),
         stiffness,
     })
 }

@@ -31,6 +31,10 @@ pub struct SweepRecord {
     pub trend_axis: Option<String>,
     /// The outputs whose trends are plotted.
     pub trend_outputs: Vec<String>,
+    /// Each case's doc string, by case name, for the trend legends (absent in records
+    /// written before it existed).
+    #[serde(default)]
+    pub case_docs: BTreeMap<String, String>,
 }
 
 impl SweepRecord {

@@ -71,17 +71,45 @@ pub fn write_companions(
         return Ok(());
     };
     for signal in &record.trend_outputs {
-        write_trends(dir, axis, signal, &rows).map_err(ReportError::Trends)?;
+        write_trends(dir, axis, signal, &rows, record).map_err(ReportError::Trends)?;
     }
     Ok(())
 }
 
-fn write_trends(dir: &Path, axis: &str, signal: &str, rows: &[Row]) -> Result<(), String> {
+/// The trend titles' context: the model file's name and the run settings.
+fn trend_context(record: &SweepRecord) -> String {
+    let model = Path::new(&record.model).file_stem().map_or_else(
+        || record.model.clone(),
+        |s| s.to_string_lossy().into_owned(),
+    );
+    let setting = |k: &str| record.settings.get(k).copied().unwrap_or(f64::NAN);
+    format!(
+        "{model}, {} s at {} Hz, rtol {}",
+        setting("t_end"),
+        setting("rate"),
+        setting("rtol")
+    )
+}
+
+fn write_trends(
+    dir: &Path,
+    axis: &str,
+    signal: &str,
+    rows: &[Row],
+    record: &SweepRecord,
+) -> Result<(), String> {
+    let case_label = |c: &str| match record.case_docs.get(c) {
+        Some(doc) => format!("case {c} ({doc})"),
+        None => format!("case {c}"),
+    };
     let trends = dir.join("trends");
     for (ind, label) in [
         ("rms", "RMS"),
         ("kurtosis", "kurtosis"),
         ("fm_amp", "f_m amplitude"),
+        ("fm4", "FM4"),
+        ("na4", "NA4"),
+        ("ser", "SER"),
     ] {
         let col = format!("{signal}.{ind}");
         let mut lines: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
@@ -93,8 +121,8 @@ fn write_trends(dir: &Path, axis: &str, signal: &str, rows: &[Row]) -> Result<()
                 continue;
             }
             let case = match r.get("case") {
-                Some(Value::Text(c)) if !c.is_empty() => format!("case {c}"),
-                Some(Value::Number(c)) => format!("case {c}"),
+                Some(Value::Text(c)) if !c.is_empty() => case_label(c),
+                Some(Value::Number(c)) => case_label(&c.to_string()),
                 _ => "runs".to_string(),
             };
             lines.entry(case).or_default().push((x, y));
@@ -106,10 +134,16 @@ fn write_trends(dir: &Path, axis: &str, signal: &str, rows: &[Row]) -> Result<()
         let lines: Vec<(String, Vec<(f64, f64)>)> = lines.into_iter().collect();
         crate::plot::plot_trends(
             &trends.join(format!("{signal}_{ind}")),
-            &format!("{signal}: {label} against {axis}"),
+            &format!(
+                "{signal}: {label} against {axis}, {}",
+                trend_context(record)
+            ),
             axis,
             &lines,
-            label,
+            &match record.units.get(&col).map(String::as_str) {
+                Some(u) if !u.is_empty() && u != "1" => format!("{label} [{u}]"),
+                _ => label.to_string(),
+            },
         )
         .map_err(|e| e.to_string())?;
     }

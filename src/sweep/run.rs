@@ -49,8 +49,16 @@ pub struct Finished {
     pub record: SweepRecord,
 }
 
-/// The indicators recorded per output.
-pub const INDICATORS: [&str; 4] = ["rms", "kurtosis", "peak", "fm_amp"];
+/// The indicators recorded per output: the signal's own (RMS, kurtosis, peak, the
+/// f_m line) and the gear condition indicators of its first stage, from the
+/// time-synchronous average (`signal::condition`; NaN when the record holds no whole
+/// revolution of the stage's frame).
+pub const INDICATORS: [&str; 9] = [
+    "rms", "kurtosis", "peak", "fm_amp", "fm0", "fm4", "m6a", "na4", "ser",
+];
+
+/// The indicators that are ratios (unit 1) rather than in the output's unit.
+const RATIOS: [&str; 6] = ["kurtosis", "fm0", "fm4", "m6a", "na4", "ser"];
 
 /// The run settings every row records, so a table says how it was made and a resumed
 /// sweep cannot mix settings.
@@ -95,7 +103,7 @@ fn units(plan: &Plan) -> BTreeMap<String, String> {
     }
     for (name, unit) in &plan.outputs {
         for ind in INDICATORS {
-            let unit = if ind == "kurtosis" {
+            let unit = if RATIOS.contains(&ind) {
                 "1"
             } else {
                 unit.as_str()
@@ -122,6 +130,7 @@ pub fn record_of(plan: &Plan) -> SweepRecord {
         units: units(plan),
         trend_axis: plan.axes.first().map(|a| a.name.clone()),
         trend_outputs: plan.trend_outputs.clone(),
+        case_docs: plan.case_docs.clone(),
     }
 }
 
@@ -198,11 +207,20 @@ fn run_one(plan: &Plan, spec: &RunSpec, opts: &SweepOptions, dir: &Path) -> (Row
                 if !plan.outputs.iter().any(|(n, _)| n == &o.name) {
                     continue;
                 }
+                let gear = o.stages.first().map(|st| st.condition);
+                let of = |f: fn(&crate::signal::condition::GearIndicators) -> f64| {
+                    gear.as_ref().map_or(f64::NAN, f)
+                };
                 let vals = [
                     o.indicators.rms,
                     o.indicators.kurtosis,
                     o.indicators.peak,
                     o.fm_amplitude,
+                    of(|g| g.fm0),
+                    of(|g| g.fm4),
+                    of(|g| g.m6a),
+                    of(|g| g.na4),
+                    of(|g| g.ser),
                 ];
                 for (ind, v) in INDICATORS.iter().zip(vals) {
                     row.insert(format!("{}.{ind}", o.name), Value::Number(v));

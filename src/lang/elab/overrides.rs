@@ -24,13 +24,13 @@ pub(super) struct Override {
 
 impl<'s> Elab<'s> {
     pub(super) fn cases(&mut self, main: &'s ast::File, chosen: Option<&str>) {
-        let mut cases: Vec<(&ast::Ident, bool, &Vec<ast::SetEntry>)> = Vec::new();
+        let mut cases: Vec<(&ast::Ident, bool, &Vec<ast::SetEntry>, &Option<String>)> = Vec::new();
         for item in &main.items {
             if let ItemKind::Case {
                 name,
                 default,
                 sets,
-                ..
+                doc,
             } = &item.kind
             {
                 if let Some(prev) = cases.iter().find(|c| c.0.name == name.name) {
@@ -55,10 +55,16 @@ impl<'s> Elab<'s> {
                     }
                 }
                 self.repeated_entries(name, sets);
-                cases.push((name, *default, sets));
+                cases.push((name, *default, sets, doc));
             }
         }
-        self.out.cases = cases.iter().map(|c| c.0.name.clone()).collect();
+        self.out.cases = cases
+            .iter()
+            .map(|c| crate::model::CaseDecl {
+                name: c.0.name.clone(),
+                doc: c.3.clone(),
+            })
+            .collect();
         let pick = match chosen {
             Some(c) => match cases.iter().find(|k| k.0.name == c) {
                 Some(k) => Some(k),
@@ -80,7 +86,7 @@ impl<'s> Elab<'s> {
             },
             None => cases.iter().find(|k| k.1),
         };
-        if let Some((name, _, sets)) = pick {
+        if let Some((name, _, sets, _)) = pick {
             self.out.case = Some(name.name.clone());
             for s in sets.iter() {
                 self.overrides.retain(|o| o.path != s.path);
