@@ -487,6 +487,19 @@ fn merge_validates_rows_shards_and_settings_and_writes_what_sweep_writes() {
     let folder = merged.parent().unwrap();
     assert!(folder.join("results.arrow").exists() && folder.join("sweep.json").exists());
     assert!(folder.join("trends").is_dir());
+    // The Parquet copy, as `sweep` writes it: every row, the keys as text.
+    let file = std::fs::File::open(folder.join("results.parquet")).unwrap();
+    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
+        .unwrap()
+        .build()
+        .unwrap();
+    let batches: Vec<_> = reader.map(|b| b.unwrap()).collect();
+    assert_eq!(batches.iter().map(|b| b.num_rows()).sum::<usize>(), 4);
+    let schema = batches[0].schema();
+    assert_eq!(
+        schema.field_with_name("key").unwrap().data_type(),
+        &arrow_schema::DataType::Utf8
+    );
 
     // A missing shard.
     let o = gearc(&[
