@@ -598,3 +598,285 @@ fn the_model_declares_its_primary_outputs() {
         .collect();
     assert_eq!(primary, ["x_signal", "y_signal"]);
 }
+
+/// Every value of every column of an Arrow IPC file, as bits (NaN as one pattern).
+fn arrow_bits(path: &Path) -> Vec<(String, String, Vec<u64>)> {
+    gearc::output::read_arrow_ipc(path)
+        .unwrap()
+        .into_iter()
+        .map(|c| {
+            let bits = c
+                .values
+                .iter()
+                .map(|v| if v.is_nan() { u64::MAX } else { v.to_bits() })
+                .collect();
+            (c.name, c.unit, bits)
+        })
+        .collect()
+}
+
+/// Every value of a Parquet series file, as bits, column by column.
+fn parquet_bits(path: &Path) -> Vec<(String, Vec<u64>)> {
+    use arrow_array::{Array, Float64Array};
+    let file = std::fs::File::open(path).unwrap();
+    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
+        .unwrap()
+        .build()
+        .unwrap();
+    let mut out: Vec<(String, Vec<u64>)> = Vec::new();
+    for batch in reader {
+        let batch = batch.unwrap();
+        for (j, (f, a)) in batch.schema().fields().iter().zip(batch.columns()).enumerate() {
+            if out.len() <= j {
+                out.push((f.name().clone(), Vec::new()));
+            }
+            let a = a.as_any().downcast_ref::<Float64Array>().unwrap();
+            out[j].1.extend(a.values().iter().map(|v| v.to_bits()));
+        }
+    }
+    out
+}
+
+/// Entries under `dir` (recursively) that a finished or stopped run must not leave:
+/// staging folders, `.partial` files, a samples spool.
+fn leftovers(dir: &Path) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return found;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.starts_with(".gearc-staging-") || name.ends_with(".partial") || name.ends_with(".f64")
+        {
+            found.push(e.path());
+        } else if e.path().is_dir() {
+            found.extend(leftovers(&e.path()));
+        }
+    }
+    found
+}
+
+#[test]
+fn a_run_streamed_to_disk_writes_the_same_files_as_one_held_in_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    let spur = spur();
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let mut args = vec![
+            "simulate",
+            &spur,
+            "--t-end",
+            "0.15s",
+            "--noise",
+            "20dB",
+            "--noise-seed",
+            "7",
+            "-q",
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        let o = gearc(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+        out
+    };
+    let held = run("held", &[]);
+    // 3,001 rows of 4 columns: past 1 KiB (chunks of rows: `output::spool::tests`).
+    let streamed = run("streamed", &["--stream-above", "1KiB"]);
+    let csv = |d: &Path| std::fs::read(d.join("outputs.csv")).unwrap();
+    assert_eq!(csv(&held).len(), csv(&streamed).len());
+    assert!(csv(&held) == csv(&streamed), "outputs.csv differs");
+    assert_eq!(
+        arrow_bits(&held.join("outputs.arrow")),
+        arrow_bits(&streamed.join("outputs.arrow"))
+    );
+    let pq = parquet_bits(&held.join("outputs.parquet"));
+    assert_eq!(pq[0].1.len(), 3001);
+    assert_eq!(pq, parquet_bits(&streamed.join("outputs.parquet")));
+    // The summary's indicators, spectra and noise, computed from the spool, are the same.
+    let summary = |d: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap()
+    };
+    let (a, b) = (summary(&held), summary(&streamed));
+    for key in ["outputs", "nonfinite", "noise", "files", "error", "meshes"] {
+        assert_eq!(a[key], b[key], "summary.json's {key}");
+    }
+    assert!(a["outputs"][0]["indicators"]["rms"].as_f64().unwrap() > 0.0);
+    let plots = |d: &Path| {
+        let mut p: Vec<String> = std::fs::read_dir(d.join("plots"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        p.sort();
+        p
+    };
+    assert_eq!(plots(&held), plots(&streamed));
+    assert!(leftovers(&streamed).is_empty(), "{:?}", leftovers(&streamed));
+}
+
+/// Sends SIGINT to a child, as Ctrl-C in its terminal would.
+fn interrupt(child: &std::process::Child) {
+    let s = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(s.success());
+}
+
+/// Waits for a child at most `limit`, killing it past that (a test failure).
+fn wait_at_most(child: &mut std::process::Child, limit: Duration) -> std::process::ExitStatus {
+    let t0 = Instant::now();
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            return s;
+        }
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            panic!("the interrupted run did not stop within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Rows of `outputs.csv` in `dir`, and the number summary.json's settings call for.
+fn rows_and_expected(dir: &Path) -> (usize, usize) {
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+            .unwrap();
+    let expected = (s["t_end"].as_f64().unwrap() * s["rate"].as_f64().unwrap()).round() as usize;
+    let rows = std::fs::read_to_string(dir.join("outputs.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    (rows, expected + 1)
+}
+
+#[test]
+fn ctrl_c_during_a_rerun_leaves_the_old_set_whole_and_exits_130() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let o = out.to_str().unwrap();
+    let spur = spur();
+    let first = gearc(&["simulate", &spur, "--t-end", "0.05s", "-q", "--no-plots", "-o", o]);
+    assert_eq!(first.status.code(), Some(0), "{}", text(&first.stderr));
+    let names = ["outputs.csv", "outputs.arrow", "outputs.parquet", "summary.json"];
+    let old: Vec<Vec<u8>> = names.iter().map(|n| std::fs::read(out.join(n)).unwrap()).collect();
+    let mut stopped = 0;
+    // Ctrl-C while the model loads, while it integrates (held and streamed), and late.
+    for (delay, stream) in [(150, false), (400, true), (700, false), (1200, true), (2000, false)] {
+        let mut args = vec!["simulate", &spur, "--t-end", "20s", "-q", "--no-plots", "-o", o];
+        if stream {
+            args.extend(["--stream-above", "1KiB"]);
+        }
+        let mut child = bin()
+            .args(&args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(delay));
+        interrupt(&child);
+        let status = wait_at_most(&mut child, Duration::from_secs(10));
+        let mut err = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+        assert!(leftovers(&out).is_empty(), "after {delay} ms: {:?}", leftovers(&out));
+        match status.code() {
+            Some(130) => {
+                stopped += 1;
+                assert!(err.contains("interrupted at t = "), "{err}");
+                assert!(err.contains("left as it was"), "{err}");
+                for (n, bytes) in names.iter().zip(&old) {
+                    assert!(
+                        std::fs::read(out.join(n)).unwrap() == *bytes,
+                        "{n} changed by a run interrupted after {delay} ms"
+                    );
+                }
+            }
+            // Finished before the signal (a fast machine): a whole new set.
+            Some(0) => {
+                let (rows, expected) = rows_and_expected(&out);
+                assert_eq!(rows, expected, "after {delay} ms");
+            }
+            other => panic!("after {delay} ms: exit {other:?}: {err}"),
+        }
+    }
+    assert!(stopped >= 4, "only {stopped} of 5 runs were stopped by Ctrl-C");
+    // The old set is still one set: its summary describes its files.
+    let (rows, expected) = rows_and_expected(&out);
+    assert_eq!(rows, expected);
+}
+
+/// A sweep's table as key -> every cell but the wall time, of its ok rows.
+fn ok_rows(dir: &Path) -> std::collections::BTreeMap<String, gearc::output::Row> {
+    let (_, rows) = gearc::output::ResultsTable::read(dir.join("results.csv")).unwrap();
+    rows.into_iter()
+        .filter(|r| r.get("status") == Some(&gearc::output::Value::Text("ok".into())))
+        .map(|mut r| {
+            r.remove("wall_time");
+            let key = match r.get("key") {
+                Some(gearc::output::Value::Text(k)) => k.clone(),
+                other => panic!("key {other:?}"),
+            };
+            (key, r)
+        })
+        .collect()
+}
+
+#[test]
+fn ctrl_c_in_a_sweep_keeps_whole_rows_and_a_resume_matches_an_uninterrupted_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    let spur = spur();
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "sweep", &spur, "--param", "torque=10:10:120", "--t-end", "0.1s", "--rate", "5kHz",
+            "--jobs", "2", "-q", "-o",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([out.to_string_lossy().into_owned()])
+        .collect()
+    };
+    let reference = dir.path().join("reference");
+    let o = bin().args(args(&reference)).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let want = ok_rows(&reference);
+    assert_eq!(want.len(), 12);
+
+    let out = dir.path().join("interrupted");
+    let mut stopped = 0;
+    for delay in [300, 600, 900] {
+        let mut child = bin()
+            .args(args(&out))
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(delay));
+        interrupt(&child);
+        let status = wait_at_most(&mut child, Duration::from_secs(10));
+        let mut err = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+        assert!(matches!(status.code(), Some(130) | Some(0)), "{status:?}: {err}");
+        if status.code() == Some(130) {
+            stopped += 1;
+            assert!(err.contains("re-run the same command"), "{err}");
+        }
+        assert!(leftovers(&out).is_empty(), "{:?}", leftovers(&out));
+        // Whole rows only (a strict read), and no run recorded as failed by the signal.
+        if out.join("results.csv").exists() {
+            let (_, rows) = gearc::output::ResultsTable::read(out.join("results.csv")).unwrap();
+            assert!(
+                rows.iter()
+                    .all(|r| r.get("status") == Some(&gearc::output::Value::Text("ok".into()))),
+                "{rows:?}"
+            );
+        }
+    }
+    assert!(stopped >= 2, "only {stopped} of 3 sweeps were stopped by Ctrl-C");
+    let o = bin().args(args(&out)).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    assert_eq!(ok_rows(&out), want);
+    let (_, rows) = gearc::output::ResultsTable::read(out.join("results.csv")).unwrap();
+    assert_eq!(rows.len(), 12, "a run recorded twice");
+}

@@ -58,9 +58,14 @@ impl Reporter {
         )
     }
 
-    /// A pipeline error (rendered diagnostics on stderr), exit 1.
+    /// A pipeline error (rendered diagnostics on stderr): exit 1, or 3 when the samples
+    /// of a streamed run could not be written.
     pub fn fail_pipeline(&self, e: &crate::pipeline::PipelineError) -> Outcome {
-        self.fail(&e.located(), &e.to_string(), Outcome::UserError)
+        let outcome = match e {
+            crate::pipeline::PipelineError::Spool(_) => Outcome::OutputFailed,
+            _ => Outcome::UserError,
+        };
+        self.fail(&e.located(), &e.to_string(), outcome)
     }
 
     /// Prints `command`'s document made of `fields` and returns `then`.

@@ -5,6 +5,7 @@ mod check;
 mod cluster;
 mod dataset;
 mod equations;
+mod interrupt;
 mod json;
 pub use equations::{format_element_terms, format_equations};
 mod modes;
@@ -36,6 +37,9 @@ pub enum Outcome {
     /// 3: an output could not be written: stdout closed (a broken pipe) or full, or a
     /// file write failed (a full disk).
     OutputFailed,
+    /// 130 (128 + SIGINT, as a shell reports a process ended by Ctrl-C): the run was
+    /// interrupted and wrote nothing new (see [`interrupt`]).
+    Interrupted,
 }
 
 impl From<Outcome> for ExitCode {
@@ -45,6 +49,7 @@ impl From<Outcome> for ExitCode {
             Outcome::UserError => ExitCode::from(1),
             Outcome::Failure => ExitCode::from(2),
             Outcome::OutputFailed => ExitCode::from(3),
+            Outcome::Interrupted => ExitCode::from(130),
         }
     }
 }

@@ -2,12 +2,12 @@
 //! IPC and Parquet), `summary.json` and plots; print a short summary.
 
 use super::json::{plain, Reporter};
-use super::{emit, quantity, ModelArgs, Outcome};
+use super::{emit, interrupt, quantity, ModelArgs, Outcome};
 use crate::analysis::Summary;
 use crate::compile::Backend;
 use crate::output::{
-    write_arrow_ipc, write_csv, write_series_parquet, Column, FolderLock, LockError, Staging,
-    SUMMARY,
+    write_arrow_ipc, write_arrow_ipc_chunks, write_csv, write_csv_chunks, write_series_parquet,
+    write_series_parquet_chunks, Column, FolderLock, LockError, SampleSpool, Staging, SUMMARY,
 };
 use crate::pipeline::RunSettings;
 use crate::signal::{Noise, NoiseLevel};
@@ -120,6 +120,9 @@ impl NoiseArgs {
 
 /// `--size-limit`'s default, as typed.
 const SIZE_LIMIT_ARG: &str = "4GiB";
+
+/// `--stream-above`'s default, as typed ([`crate::pipeline::DEFAULT_STREAM_ABOVE`]).
+const STREAM_ABOVE_ARG: &str = "256MiB";
 
 /// The solver settings on the command line, shared by `simulate`, `sweep` and
 /// `regress`: each one given wins over the model's `simulation(...)` block, which wins
@@ -260,6 +263,10 @@ pub struct SimulateArgs {
     /// Output folder; default: `out/<model>` (plus `-case<N>`).
     #[arg(short = 'o', long)]
     out: Option<PathBuf>,
+    /// Sample memory above which the samples are written to disk as the run produces
+    /// them instead of held (e.g. `1GiB`); the files are the same either way.
+    #[arg(long, default_value = STREAM_ABOVE_ARG)]
+    stream_above: String,
     /// Skip the plots.
     #[arg(long)]
     no_plots: bool,
@@ -310,61 +317,119 @@ pub fn write_series(dir: &Path, r: &SimResult) -> Result<(), String> {
     Ok(())
 }
 
-fn write_plots(dir: &Path, r: &SimResult, summary: &Summary) -> Result<(), String> {
+/// [`write_series`] for samples streamed to disk: the same files, written a chunk of
+/// rows at a time from the spool (the CSV byte for byte the same).
+fn write_spooled_series(dir: &Path, spool: &SampleSpool) -> Result<(), String> {
+    let header = spool.columns();
+    write_csv_chunks(dir.join("outputs.csv"), header, spool.chunks())
+        .map_err(|e| e.to_string())?;
+    write_arrow_ipc_chunks(dir.join("outputs.arrow"), header, spool.chunks())
+        .map_err(|e| e.to_string())?;
+    write_series_parquet_chunks(
+        dir.join("outputs.parquet"),
+        header,
+        spool.chunks(),
+        spool.chunk_rows(),
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// The time plot and the spectrum of one output (`x`, sampled at `t`) into `plots`.
+fn plot_output(
+    plots: &Path,
+    (name, unit): &(String, String),
+    t: &[f64],
+    x: &[f64],
+    s: &crate::analysis::OutputSummary,
+    rate: f64,
+) -> Result<(), String> {
+    let stem = file_stem(name);
+    crate::plot::plot_time_series(
+        &plots.join(format!("{stem}_time")),
+        name,
+        t,
+        &[(name.as_str(), unit.as_str(), x)],
+    )
+    .map_err(|e| format!("plot of {name}: {e}"))?;
+    let (f, a) = crate::signal::spectrum(x, rate, crate::signal::Window::Hann);
+    // Each stage's own lines: f_m and its harmonics, labelled per stage when the
+    // train has more than one.
+    let several = s.stages.len() > 1;
+    let labels: Vec<(f64, String)> = s
+        .stages
+        .iter()
+        .enumerate()
+        .flat_map(|(i, st)| {
+            let tag = if several {
+                format!("{}", i + 1)
+            } else {
+                String::new()
+            };
+            st.harmonics.iter().take(6).map(move |l| {
+                let k = if l.harmonic == 1 {
+                    String::new()
+                } else {
+                    l.harmonic.to_string()
+                };
+                (l.frequency, format!("{k}fm{tag}"))
+            })
+        })
+        .collect();
+    let markers: Vec<(f64, &str)> = labels.iter().map(|(f, l)| (*f, l.as_str())).collect();
+    let f_max = s
+        .stages
+        .iter()
+        .map(|st| 6.5 * st.frequency)
+        .fold(f64::NAN, f64::max);
+    crate::plot::plot_spectrum(
+        &plots.join(format!("{stem}_spectrum")),
+        &format!("{name}: amplitude spectrum (Hann)"),
+        &f,
+        &a,
+        unit,
+        &markers,
+        f_max,
+    )
+    .map(|_| ())
+    .map_err(|e| format!("spectrum plot of {name}: {e}"))
+}
+
+/// Every output's plots into `dir/plots`, the samples from memory or, for a streamed
+/// run, one output at a time from its spool.
+fn write_plots(dir: &Path, run: &crate::pipeline::Run) -> Result<(), String> {
     let plots = dir.join("plots");
     std::fs::create_dir_all(&plots).map_err(|e| format!("{}: {e}", plots.display()))?;
-    let rate = summary.rate;
-    for (((name, unit), x), s) in r.outputs.iter().zip(&r.columns).zip(&summary.outputs) {
-        let stem = file_stem(name);
-        crate::plot::plot_time_series(
-            &plots.join(format!("{stem}_time")),
-            name,
-            &r.t,
-            &[(name.as_str(), unit.as_str(), x.as_slice())],
-        )
-        .map_err(|e| format!("plot of {name}: {e}"))?;
-        let (f, a) = crate::signal::spectrum(x, rate, crate::signal::Window::Hann);
-        // Each stage's own lines: f_m and its harmonics, labelled per stage when the
-        // train has more than one.
-        let several = s.stages.len() > 1;
-        let labels: Vec<(f64, String)> = s
-            .stages
-            .iter()
-            .enumerate()
-            .flat_map(|(i, st)| {
-                let tag = if several {
-                    format!("{}", i + 1)
-                } else {
-                    String::new()
-                };
-                st.harmonics.iter().take(6).map(move |l| {
-                    let k = if l.harmonic == 1 {
-                        String::new()
-                    } else {
-                        l.harmonic.to_string()
-                    };
-                    (l.frequency, format!("{k}fm{tag}"))
-                })
-            })
-            .collect();
-        let markers: Vec<(f64, &str)> = labels.iter().map(|(f, l)| (*f, l.as_str())).collect();
-        let f_max = s
-            .stages
-            .iter()
-            .map(|st| 6.5 * st.frequency)
-            .fold(f64::NAN, f64::max);
-        crate::plot::plot_spectrum(
-            &plots.join(format!("{stem}_spectrum")),
-            &format!("{name}: amplitude spectrum (Hann)"),
-            &f,
-            &a,
-            unit,
-            &markers,
-            f_max,
-        )
-        .map_err(|e| format!("spectrum plot of {name}: {e}"))?;
+    let (r, summary) = (&run.result, &run.summary);
+    let outputs = r.outputs.iter().zip(&summary.outputs).enumerate();
+    match &run.spool {
+        None => {
+            for (j, (o, s)) in outputs {
+                plot_output(&plots, o, &r.t, &r.columns[j], s, summary.rate)?;
+            }
+        }
+        Some(spool) => {
+            let t = spool.read_column(0).map_err(|e| e.to_string())?;
+            for (j, (o, s)) in outputs {
+                let x = spool.read_column(j + 1).map_err(|e| e.to_string())?;
+                plot_output(&plots, o, &t, &x, s, summary.rate)?;
+            }
+        }
     }
     Ok(())
+}
+
+/// Samples the run kept (in memory or streamed).
+fn sample_rows(run: &crate::pipeline::Run) -> usize {
+    run.spool.as_ref().map_or(run.result.t.len(), SampleSpool::rows)
+}
+
+/// The time of the run's last sample, s (0 when it has none).
+fn last_time(run: &crate::pipeline::Run) -> f64 {
+    match &run.spool {
+        None => run.result.t.last().copied(),
+        Some(s) => s.rows().checked_sub(1).and_then(|i| s.value(0, i).ok()),
+    }
+    .unwrap_or(0.0)
 }
 
 fn progress_bar(quiet: bool) -> Option<ProgressBar> {
@@ -427,11 +492,13 @@ pub fn summary_value(run: &crate::pipeline::Run) -> Result<serde_json::Value, St
 /// Writes the set of files into the staging folder, `summary.json` last (listing the
 /// files beside it); the first failure is returned.
 fn write_set(dir: &Path, run: &crate::pipeline::Run, plots: bool) -> Result<(), String> {
-    let (result, summary) = (&run.result, &run.summary);
-    write_series(dir, result)?;
+    match &run.spool {
+        None => write_series(dir, &run.result)?,
+        Some(spool) => write_spooled_series(dir, spool)?,
+    }
     let mut files = vec!["outputs.csv", "outputs.arrow", "outputs.parquet"];
-    if plots && result.t.len() > 1 {
-        match write_plots(dir, result, summary) {
+    if plots && sample_rows(run) > 1 {
+        match write_plots(dir, run) {
             Ok(()) => files.push("plots"),
             Err(e) => {
                 // The numbers matter more than their pictures: the set goes on without.
@@ -503,35 +570,91 @@ fn prepare_run(
 /// Runs `gearc simulate`.
 pub fn run(a: &SimulateArgs) -> Outcome {
     let report = Reporter { json: a.json };
-    let (prepared, sim, limit, noise) = match prepare_run(a, report) {
+    // Installed first, so that Ctrl-C while the model loads stops the run cleanly too.
+    let stop = interrupt::flag();
+    let (prepared, mut sim, limit, noise) = match prepare_run(a, report) {
         Ok(p) => p,
         Err(o) => return o,
     };
+    let stream_above = match quantity::bytes(&a.stream_above) {
+        Ok(b) => b,
+        Err(e) => {
+            let m = format!("--stream-above: {e}");
+            return report.fail_plain("arguments", &m, Outcome::UserError);
+        }
+    };
+    sim.interrupt = Some(stop.clone());
     let out_dir = a
         .out
         .clone()
         .unwrap_or_else(|| default_out_dir(&a.model.model, prepared.model.case.as_deref()));
+    let streamed = crate::pipeline::streams(&prepared, &sim, stream_above);
+    if streamed {
+        // Refused before the folder is touched, as a run held in memory would be.
+        let estimate = crate::pipeline::Estimate::of_run(&prepared.system, &sim).streamed();
+        if let Err(e) = estimate.check(limit) {
+            return report.fail_pipeline(&e.into());
+        }
+    }
+    // A streamed run writes its samples into the staging folder as they come: the
+    // folder is locked and staged before it starts.
+    let mut staged = None;
+    if streamed {
+        match lock_and_stage(&out_dir, report) {
+            Ok(pair) => staged = Some(pair),
+            Err(o) => return o,
+        }
+    }
     let pb = progress_bar(a.quiet);
     let started = Instant::now();
-    let run = match crate::pipeline::execute_with_noise(prepared, &sim, limit, noise.as_ref(), |f| {
+    let progress = |f: f64| {
         if let Some(pb) = &pb {
             if started.elapsed() > Duration::from_secs(1) {
                 pb.set_position((f * 1000.0) as u64);
             }
         }
-    }) {
+    };
+    let executed = match &staged {
+        Some((_, staging)) => crate::pipeline::execute_streamed(
+            prepared,
+            &sim,
+            limit,
+            noise.as_ref(),
+            &staging.path().join(SPOOL_FILE),
+            progress,
+        ),
+        None => crate::pipeline::execute_with_noise(prepared, &sim, limit, noise.as_ref(), progress),
+    };
+    let mut run = match executed {
         Ok(r) => r,
         Err(e) => return report.fail_pipeline(&e),
     };
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }
-    let (_lock, staging) = match lock_and_stage(&out_dir, report) {
-        Ok(pair) => pair,
-        Err(o) => return o,
+    if interrupt::requested(&stop) {
+        return interrupted(report, last_time(&run), &out_dir);
+    }
+    let (_lock, staging) = match staged {
+        Some(pair) => pair,
+        None => match lock_and_stage(&out_dir, report) {
+            Ok(pair) => pair,
+            Err(o) => return o,
+        },
     };
-    let written = write_set(staging.path(), &run, !a.no_plots)
-        .and_then(|()| staging.commit(&RUN_FILES).map_err(|e| e.to_string()));
+    let t_last = last_time(&run);
+    let written = write_set(staging.path(), &run, !a.no_plots).and_then(|()| {
+        // The spool is not part of the set: removed before the set moves into place.
+        run.spool
+            .take()
+            .map_or(Ok(()), SampleSpool::remove)
+            .map_err(|e| e.to_string())
+    });
+    if written.is_ok() && interrupt::requested(&stop) {
+        // Ctrl-C while the files were written: the staged set is dropped, not moved.
+        return interrupted(report, t_last, &out_dir);
+    }
+    let written = written.and_then(|()| staging.commit(&RUN_FILES).map_err(|e| e.to_string()));
     if let Err(e) = written {
         let text = format!(
             "error: writing the outputs: {e}\n  {} is left as it was before this run\n",
@@ -539,7 +662,20 @@ pub fn run(a: &SimulateArgs) -> Outcome {
         );
         return report.fail(&plain("output", e), &text, Outcome::OutputFailed);
     }
-    finish(a, report, &run, &out_dir)
+    finish(a, report, &run, t_last, &out_dir)
+}
+
+/// The name of a streamed run's samples in its staging folder (removed before the set
+/// moves into place).
+const SPOOL_FILE: &str = ".samples.f64";
+
+/// Reports a run stopped by Ctrl-C: nothing of it was moved into the folder.
+fn interrupted(report: Reporter, t: f64, out_dir: &Path) -> Outcome {
+    let message = format!(
+        "interrupted at t = {t:.6} s: nothing written, {} is left as it was",
+        out_dir.display()
+    );
+    report.fail_plain("interrupted", &message, Outcome::Interrupted)
 }
 
 /// The end of a run that wrote its files: the summary (text or JSON), then the run's
@@ -548,6 +684,7 @@ fn finish(
     a: &SimulateArgs,
     report: Reporter,
     run: &crate::pipeline::Run,
+    t_last: f64,
     out_dir: &Path,
 ) -> Outcome {
     if !a.quiet && !a.json {
@@ -557,8 +694,7 @@ fn finish(
     }
     if let Some(e) = &run.result.error {
         let text = format!(
-            "error: {e}\n  the output up to t = {:.6} s is in {}\n",
-            run.result.t.last().copied().unwrap_or(0.0),
+            "error: {e}\n  the output up to t = {t_last:.6} s is in {}\n",
             out_dir.display()
         );
         return report.fail(&plain("simulation", e.to_string()), &text, Outcome::Failure);

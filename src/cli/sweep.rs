@@ -233,7 +233,7 @@ struct LibraryGrid {
 /// `--cases 1,3`, `--set`, `--outputs`, `--keep-series`, `--t-end`, ...), parsed by the
 /// same definitions; the runs go into `out` with `jobs` workers (0: one per core) and
 /// the companion files are written as `gearc sweep` writes them. `interrupt`, when set,
-/// ends the unfinished runs (recorded as failed, so a later sweep runs them again).
+/// ends the unfinished runs (not recorded, so a later sweep runs them).
 pub fn sweep_with_args(
     model: &Path,
     args: &[String],
@@ -303,10 +303,14 @@ pub fn run(a: &SweepArgs) -> Outcome {
         return Outcome::UserError;
     };
     let report = Reporter { json: a.json };
-    let plan = match shard_of(a.shard.as_deref()).and_then(|sh| plan_of(model, &a.grid, sh)) {
+    // Installed first, so that Ctrl-C while the plan is checked stops cleanly too.
+    let stop = super::interrupt::flag();
+    let mut plan = match shard_of(a.shard.as_deref()).and_then(|sh| plan_of(model, &a.grid, sh))
+    {
         Ok(p) => p,
         Err(e) => return fail_with(&e, report),
     };
+    plan.sim.interrupt = Some(stop);
     let requested = if a.jobs == 0 {
         slurm_jobs(&|k| std::env::var(k).ok()).unwrap_or(0)
     } else {
@@ -351,6 +355,18 @@ pub fn run(a: &SweepArgs) -> Outcome {
         Err(e) => return fail_with(&e, report),
     };
     let wall = started.elapsed().as_secs_f64();
+    if crate::sweep::run::interrupted(&plan) {
+        // The table has whole rows only; its companions are left for the run that
+        // finishes it.
+        let message = format!(
+            "interrupted: {} runs done now, {} already in the table; re-run the same command \
+             to finish the sweep in {}",
+            finished.report.completed + finished.report.failed,
+            finished.report.skipped,
+            out.display()
+        );
+        return report.fail_plain("interrupted", &message, Outcome::Interrupted);
+    }
     if let Err(e) = write_companions(out, &finished.columns, &finished.rows, &finished.record) {
         eprintln!("warning: {e}");
     }

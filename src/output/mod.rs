@@ -9,6 +9,8 @@
 //!   resume after the process is killed; [`write_table_arrow`] and
 //!   [`write_table_parquet`] write its typed rows as Arrow IPC and Parquet.
 //! * [`Staging`]: a run's files written as a set, moved into place when complete.
+//! * [`SampleSpool`]: a run's samples on disk while it runs, when they are too many to
+//!   hold in memory; the `*_chunks` writers write the files from it a chunk at a time.
 //! * [`FolderLock`]: a folder held by one writer at a time.
 
 mod arrow_file;
@@ -17,16 +19,21 @@ pub mod json;
 mod lock;
 mod parquet_file;
 mod results;
+mod spool;
 mod staging;
 mod table_arrow;
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
-pub use arrow_file::{read_arrow_ipc, write_arrow_ipc, write_series_parquet};
-pub use csv_file::{read_csv, write_csv};
+pub use arrow_file::{
+    read_arrow_ipc, write_arrow_ipc, write_arrow_ipc_chunks, write_series_parquet,
+    write_series_parquet_chunks,
+};
+pub use csv_file::{read_csv, write_csv, write_csv_chunks};
 pub use lock::{lock_holder, FolderLock, LockError, LOCK_FILE};
 pub use results::{ResultsTable, Row, Value};
+pub use spool::SampleSpool;
 pub use staging::{Staging, StagingError, SUMMARY};
 pub use table_arrow::{write_table_arrow, write_table_parquet, TEXT_COLUMNS};
 

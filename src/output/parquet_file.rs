@@ -9,6 +9,7 @@ use std::fs::File;
 use std::path::Path;
 
 use arrow_array::RecordBatch;
+use arrow_schema::SchemaRef;
 use arrow_ipc::writer::FileWriter;
 use parquet::arrow::ArrowWriter;
 use parquet::basic::Compression;
@@ -18,13 +19,24 @@ use super::{io_error, write_atomically, OutputError};
 
 /// Writes `batch` to `path` as an Arrow IPC file, atomically.
 pub(super) fn write_ipc(path: &Path, batch: &RecordBatch) -> Result<(), OutputError> {
+    write_ipc_batches(path, &batch.schema(), std::iter::once(Ok(batch.clone())))
+}
+
+/// Writes `batches` (of `schema`) to `path` as one Arrow IPC file, atomically.
+pub(super) fn write_ipc_batches(
+    path: &Path,
+    schema: &SchemaRef,
+    batches: impl Iterator<Item = Result<RecordBatch, OutputError>>,
+) -> Result<(), OutputError> {
     write_atomically(path, |file, tmp| {
         let arrow_error = |source| OutputError::Arrow {
             path: tmp.to_path_buf(),
             source,
         };
-        let mut w = FileWriter::try_new_buffered(file, &batch.schema()).map_err(arrow_error)?;
-        w.write(batch).map_err(arrow_error)?;
+        let mut w = FileWriter::try_new_buffered(file, schema).map_err(arrow_error)?;
+        for batch in batches {
+            w.write(&batch?).map_err(arrow_error)?;
+        }
         w.into_inner()
             .map_err(arrow_error)?
             .into_inner()
@@ -34,17 +46,33 @@ pub(super) fn write_ipc(path: &Path, batch: &RecordBatch) -> Result<(), OutputEr
 
 /// Writes `batch` to `path` as a Parquet file (snappy), atomically.
 pub(super) fn write_parquet(path: &Path, batch: &RecordBatch) -> Result<(), OutputError> {
+    write_parquet_batches(path, &batch.schema(), std::iter::once(Ok(batch.clone())), None)
+}
+
+/// Writes `batches` (of `schema`) to `path` as one Parquet file (snappy), atomically;
+/// `row_group` caps the rows of a row group (what the writer holds before it writes),
+/// else the writer's default.
+pub(super) fn write_parquet_batches(
+    path: &Path,
+    schema: &SchemaRef,
+    batches: impl Iterator<Item = Result<RecordBatch, OutputError>>,
+    row_group: Option<usize>,
+) -> Result<(), OutputError> {
     write_atomically(path, |file, tmp| {
         let parquet_error = |source| OutputError::Parquet {
             path: tmp.to_path_buf(),
             source,
         };
-        let props = WriterProperties::builder()
-            .set_compression(Compression::SNAPPY)
-            .build();
+        let mut props = WriterProperties::builder().set_compression(Compression::SNAPPY);
+        if let Some(rows) = row_group {
+            props = props.set_max_row_group_size(rows);
+        }
         let mut w: ArrowWriter<File> =
-            ArrowWriter::try_new(file, batch.schema(), Some(props)).map_err(parquet_error)?;
-        w.write(batch).map_err(parquet_error)?;
+            ArrowWriter::try_new(file, schema.clone(), Some(props.build()))
+                .map_err(parquet_error)?;
+        for batch in batches {
+            w.write(&batch?).map_err(parquet_error)?;
+        }
         w.into_inner().map_err(parquet_error)
     })
 }

@@ -12,6 +12,15 @@ use crate::simulate::SimOptions;
 /// 100x the thesis's 3 s run at 10 kHz, a sixth of the reference machine's memory.
 pub const DEFAULT_SIZE_LIMIT: f64 = 4.0 * 1024.0 * 1024.0 * 1024.0;
 
+/// The default sample memory above which `gearc simulate` streams a run's samples to
+/// disk instead of holding them (256 MiB: ten outputs of a 300 s run at 10 kHz), so such
+/// a run is limited by disk, not memory.
+pub const DEFAULT_STREAM_ABOVE: f64 = 256.0 * 1024.0 * 1024.0;
+
+/// Columns of samples a streamed run holds at once: time and one output, and the
+/// spectrum's work on it (a windowed copy and its complex transform).
+const STREAMED_COLUMNS_IN_MEMORY: f64 = 6.0;
+
 /// Bytes a value takes in memory.
 const VALUE_BYTES: f64 = 8.0;
 
@@ -119,6 +128,21 @@ impl Estimate {
         }
     }
 
+    /// The memory the samples take when held, bytes: whether a run streams them.
+    pub fn sample_memory(&self) -> f64 {
+        self.samples * self.columns as f64 * VALUE_BYTES
+    }
+
+    /// The same run with its samples streamed to disk: memory for the breakpoints and a
+    /// few columns at a time, files for the outputs plus the samples' spool beside them.
+    pub fn streamed(&self) -> Estimate {
+        Estimate {
+            memory: (self.breakpoints + self.samples * STREAMED_COLUMNS_IN_MEMORY) * VALUE_BYTES,
+            files: self.files + self.sample_memory(),
+            ..self.clone()
+        }
+    }
+
     /// Refuses an estimate whose memory or files exceed `limit` bytes (a NaN estimate,
     /// from an absurd model, is refused too).
     pub fn check(&self, limit: f64) -> Result<(), TooLarge> {
@@ -150,6 +174,17 @@ mod tests {
         assert!(Estimate::of_table(f64::NAN, 2)
             .check(DEFAULT_SIZE_LIMIT)
             .is_err());
+    }
+
+    #[test]
+    fn a_streamed_run_needs_disk_rather_than_memory() {
+        let held = Estimate::of_table(sample_count(100.0, 1e6), 9);
+        let streamed = held.streamed();
+        assert!(held.sample_memory() > DEFAULT_STREAM_ABOVE);
+        assert!(streamed.memory < held.memory / 1.4);
+        assert!(streamed.files > held.files);
+        assert!(streamed.check(DEFAULT_SIZE_LIMIT).is_err());
+        assert!(streamed.check(streamed.files).is_ok());
     }
 
     #[test]

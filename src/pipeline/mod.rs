@@ -6,6 +6,7 @@
 
 pub mod budget;
 pub mod settings;
+pub mod streamed;
 
 use crate::assemble::{assemble, EquationSystem};
 use crate::lang::{self, Diagnostic, LoadOptions, Sources};
@@ -13,7 +14,8 @@ use crate::model::InstanceModel;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-pub use budget::{Estimate, TooLarge, DEFAULT_SIZE_LIMIT};
+pub use budget::{Estimate, TooLarge, DEFAULT_SIZE_LIMIT, DEFAULT_STREAM_ABOVE};
+pub use streamed::{execute_streamed, streams};
 pub use settings::{RunSettings, SettingsError};
 
 /// A model loaded and assembled.
@@ -54,6 +56,9 @@ pub enum PipelineError {
     /// The run would need more memory or disk than allowed.
     #[error("error: {0}\n")]
     TooLarge(#[from] TooLarge),
+    /// The samples of a run streamed to disk could not be written or read back.
+    #[error("error: the samples streamed to disk: {0}\n")]
+    Spool(#[from] crate::output::OutputError),
 }
 
 /// Diagnostics rendered for people, with the first error as plain values for tools.
@@ -107,6 +112,7 @@ impl PipelineError {
             },
             PipelineError::Settings(_) => plain("settings"),
             PipelineError::TooLarge(_) => plain("too-large"),
+            PipelineError::Spool(_) => plain("output"),
         }
     }
 }
@@ -234,6 +240,9 @@ pub struct Run {
     pub summary: crate::analysis::Summary,
     /// The first NaN or infinite output sample, if any.
     pub nonfinite: Option<NonFinite>,
+    /// The samples, when they were streamed to disk ([`streamed::execute_streamed`]):
+    /// then `result.t` and `result.columns` are empty.
+    pub spool: Option<crate::output::SampleSpool>,
 }
 
 /// Runs a model file with fully resolved options and the default size limit;
@@ -269,42 +278,82 @@ pub fn execute_with_noise(
     progress: impl FnMut(f64),
 ) -> Result<Run, PipelineError> {
     Estimate::of_run(&p.system, sim).check(size_limit)?;
-    let t0 = Instant::now();
-    let mesh_freqs =
-        crate::analysis::distinct_frequencies(p.system.mesh_kinematics.iter().map(|k| k.frequency));
-    let meshes = crate::analysis::mesh_frequencies(&p.model, &p.system.mesh_kinematics);
-    let breakpoints = p.system.breakpoints(sim.t_end);
-    let compiled = crate::compile::CompiledModel::with_backend(p.system, sim.backend);
-    let compile_time = t0.elapsed().as_secs_f64();
-    let mut result = crate::simulate::simulate(&compiled, &breakpoints, sim, progress);
+    let started = Started::new(p, sim);
+    let mut result =
+        crate::simulate::simulate(&started.compiled, &started.breakpoints, sim, progress);
     if let Some(noise) = noise {
         noise.apply(&mut result.columns, sim.rate);
     }
-    let summary = crate::analysis::Summary {
-        model: p.model.name.clone(),
-        case: p.model.case.clone(),
-        parameters: p.model.parameters.clone(),
-        t_end: sim.t_end,
-        rate: sim.rate,
-        rtol: sim.rtol,
-        atol: sim.atol,
-        init: format!("{:?}", sim.init).to_lowercase(),
-        noise: noise.copied(),
-        mesh_frequency: mesh_freqs.first().copied(),
-        mesh_frequencies: mesh_freqs.clone(),
-        outputs: crate::analysis::summarize_outputs(&result, sim.rate, &meshes, 30),
-        meshes,
-        stats: result.stats.clone(),
-        compile_time,
-        backend: compiled.backend(),
-        error: result.error.as_ref().map(|e| e.to_string()),
-    };
+    let outputs = crate::analysis::summarize_outputs(&result, sim.rate, &started.meshes, 30);
+    let summary = started.summary(sim, noise, outputs, &result);
     Ok(Run {
         nonfinite: first_nonfinite(&result),
-        model: p.model,
+        model: started.model,
         result,
         summary,
+        spool: None,
     })
+}
+
+/// A run compiled and ready to integrate: what [`execute_with_noise`] and
+/// [`streamed::execute_streamed`] share before and after the integration.
+struct Started {
+    model: InstanceModel,
+    compiled: crate::compile::CompiledModel,
+    breakpoints: Vec<f64>,
+    meshes: Vec<crate::analysis::MeshFrequencies>,
+    mesh_freqs: Vec<f64>,
+    compile_time: f64,
+}
+
+impl Started {
+    /// Compiles `p` and finds its stop times up to `sim.t_end`.
+    fn new(p: Prepared, sim: &crate::simulate::SimOptions) -> Started {
+        let t0 = Instant::now();
+        let mesh_freqs = crate::analysis::distinct_frequencies(
+            p.system.mesh_kinematics.iter().map(|k| k.frequency),
+        );
+        let meshes = crate::analysis::mesh_frequencies(&p.model, &p.system.mesh_kinematics);
+        let breakpoints = p.system.breakpoints(sim.t_end);
+        let compiled = crate::compile::CompiledModel::with_backend(p.system, sim.backend);
+        Started {
+            model: p.model,
+            compiled,
+            breakpoints,
+            meshes,
+            mesh_freqs,
+            compile_time: t0.elapsed().as_secs_f64(),
+        }
+    }
+
+    /// The run's summary, from its outputs' summaries and how the integration went.
+    fn summary(
+        &self,
+        sim: &crate::simulate::SimOptions,
+        noise: Option<&crate::signal::Noise>,
+        outputs: Vec<crate::analysis::OutputSummary>,
+        result: &crate::simulate::SimResult,
+    ) -> crate::analysis::Summary {
+        crate::analysis::Summary {
+            model: self.model.name.clone(),
+            case: self.model.case.clone(),
+            parameters: self.model.parameters.clone(),
+            t_end: sim.t_end,
+            rate: sim.rate,
+            rtol: sim.rtol,
+            atol: sim.atol,
+            init: format!("{:?}", sim.init).to_lowercase(),
+            noise: noise.copied(),
+            mesh_frequency: self.mesh_freqs.first().copied(),
+            mesh_frequencies: self.mesh_freqs.clone(),
+            outputs,
+            meshes: self.meshes.clone(),
+            stats: result.stats.clone(),
+            compile_time: self.compile_time,
+            backend: self.compiled.backend(),
+            error: result.error.as_ref().map(|e| e.to_string()),
+        }
+    }
 }
 
 /// The worker count to use for `requested` threads (0: one per core): at most the

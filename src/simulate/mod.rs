@@ -338,7 +338,35 @@ pub fn simulate(
     model: &CompiledModel,
     breakpoints: &[f64],
     opts: &SimOptions,
+    progress: impl FnMut(f64),
+) -> SimResult {
+    simulate_into(model, breakpoints, opts, progress, None)
+}
+
+/// Where each sample goes when it does not go into the [`SimResult`]: its time and the
+/// outputs' values, one call per sample in order; false stops the run (the sink could
+/// not keep it, and says why itself).
+pub type SampleSink<'a> = &'a mut dyn FnMut(f64, &[f64]) -> bool;
+
+/// [`simulate`] with every sample handed to `sink` as it is produced instead of kept
+/// in the result (whose `t` and `columns` stay empty): a run too large to hold in
+/// memory streams its samples to a file.
+pub fn simulate_streamed(
+    model: &CompiledModel,
+    breakpoints: &[f64],
+    opts: &SimOptions,
+    progress: impl FnMut(f64),
+    sink: SampleSink,
+) -> SimResult {
+    simulate_into(model, breakpoints, opts, progress, Some(sink))
+}
+
+fn simulate_into(
+    model: &CompiledModel,
+    breakpoints: &[f64],
+    opts: &SimOptions,
     mut progress: impl FnMut(f64),
+    sink: Option<SampleSink>,
 ) -> SimResult {
     let outputs = model.outputs.clone();
     let mut result = SimResult {
@@ -395,6 +423,7 @@ pub fn simulate(
                 &y0,
                 &mut result,
                 &mut progress,
+                sink,
             ),
             Err(e) => result.error = Some(SimError::Solver { t: 0.0, source: e }),
         }
@@ -426,6 +455,7 @@ pub fn simulate(
                 &y0,
                 &mut result,
                 &mut progress,
+                sink,
             ),
             Err(e) => result.error = Some(SimError::Solver { t: 0.0, source: e }),
         }
@@ -671,21 +701,27 @@ fn integrate<I: Integrator>(
     y0: &[f64],
     result: &mut SimResult,
     progress: &mut impl FnMut(f64),
+    mut sink: Option<SampleSink>,
 ) {
     let n_samples = (opts.t_end * opts.rate).round() as usize;
     let sample_time = |k: usize| (k as f64 / opts.rate).min(opts.t_end);
     let mut out = vec![0.0; result.outputs.len()];
     let mut ev = model.evaluator();
+    // Keeps a sample (in the result, or through the sink); false when the sink refused it.
     let mut record = |res: &mut SimResult, t: f64, y: &[f64], modes: &[u8]| {
         model.outputs(&mut ev, t, y, modes, &mut out);
+        if let Some(sink) = sink.as_mut() {
+            return sink(t, &out);
+        }
         res.t.push(t);
         for (c, v) in res.columns.iter_mut().zip(&out) {
             c.push(*v);
         }
+        true
     };
     result.stats.method = solver.method();
     let m0 = solver.modes().to_vec();
-    record(result, 0.0, y0, &m0);
+    let kept = record(result, 0.0, y0, &m0);
 
     let mut k = 1;
     let mut bp = breakpoints
@@ -702,7 +738,7 @@ fn integrate<I: Integrator>(
     let mut guard = opts
         .runaway_guard
         .then(|| runaway::RunawayGuard::new(&model.coord_names, y0, opts.t_end));
-    while k <= n_samples {
+    while kept && k <= n_samples {
         if let Some(flag) = &opts.interrupt {
             if flag.load(std::sync::atomic::Ordering::Relaxed) {
                 result.error = Some(SimError::Interrupted { t: solver.time() });
@@ -788,7 +824,9 @@ fn integrate<I: Integrator>(
         y.copy_from_slice(solver.state());
         if (t - target).abs() <= 1e-12 * target.abs().max(1.0) {
             modes.copy_from_slice(solver.modes());
-            record(result, target, &y, &modes);
+            if !record(result, target, &y, &modes) {
+                break;
+            }
             k += 1;
             if let Some(r) = guard.as_mut().and_then(|g| g.observe(target, &y)) {
                 result.error = Some(SimError::Runaway(r));

@@ -156,8 +156,10 @@ fn write_series(dir: &Path, key: &str, r: &crate::simulate::SimResult) -> Result
         .map_err(|e| e.to_string())
 }
 
-/// Runs one grid point and turns it into a table row; true when it is ok.
-fn run_one(plan: &Plan, spec: &RunSpec, opts: &SweepOptions, dir: &Path) -> (Row, bool) {
+/// Runs one grid point and turns it into a table row; true when it is ok. None when
+/// the run was interrupted (Ctrl-C): it is not finished, so nothing is recorded and the
+/// next sweep runs it.
+fn run_one(plan: &Plan, spec: &RunSpec, opts: &SweepOptions, dir: &Path) -> Option<(Row, bool)> {
     let mut row = Row::new();
     row.insert("key".into(), Value::Text(spec.key()));
     row.insert(
@@ -190,6 +192,9 @@ fn run_one(plan: &Plan, spec: &RunSpec, opts: &SweepOptions, dir: &Path) -> (Row
             false
         }
         Ok(Ok(r)) => {
+            if let Some(crate::simulate::SimError::Interrupted { .. }) = r.result.error {
+                return None;
+            }
             row.insert(
                 "steps".into(),
                 Value::Number(r.summary.stats.solver.steps as f64),
@@ -243,7 +248,7 @@ fn run_one(plan: &Plan, spec: &RunSpec, opts: &SweepOptions, dir: &Path) -> (Row
         .collect::<Vec<_>>()
         .join(" | ");
     row.insert("error".into(), Value::Text(one_line));
-    (row, ok)
+    Some((row, ok))
 }
 
 /// Refuses a table made with other settings than `plan`'s.
@@ -296,8 +301,17 @@ fn check_record(dir: &Path, record: &SweepRecord) -> Result<(), SweepError> {
     Ok(())
 }
 
+/// Whether the plan's interrupt flag (Ctrl-C) is set.
+pub fn interrupted(plan: &Plan) -> bool {
+    plan.sim
+        .interrupt
+        .as_ref()
+        .is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed))
+}
+
 /// Runs the plan into `dir/results.csv`, skipping finished keys; `progress(done, total)`
-/// is called after each run. The folder is locked for the duration.
+/// is called after each run. The folder is locked for the duration. Once the plan's
+/// interrupt flag is set no run starts, and the runs it stops are not recorded.
 pub fn run_sweep(
     plan: &Plan,
     opts: &SweepOptions,
@@ -356,7 +370,12 @@ pub fn run_sweep(
             if counter.lock().map(|c| c.3.is_some()).unwrap_or(true) {
                 return; // a write failed: stop starting runs
             }
-            let (row, ok) = run_one(plan, spec, opts, dir);
+            if interrupted(plan) {
+                return; // Ctrl-C: stop starting runs
+            }
+            let Some((row, ok)) = run_one(plan, spec, opts, dir) else {
+                return;
+            };
             let write = table.lock().map(|mut t| t.append(row));
             let mut c = counter.lock().unwrap_or_else(|p| p.into_inner());
             c.0 += 1;
