@@ -626,7 +626,13 @@ fn parquet_bits(path: &Path) -> Vec<(String, Vec<u64>)> {
     let mut out: Vec<(String, Vec<u64>)> = Vec::new();
     for batch in reader {
         let batch = batch.unwrap();
-        for (j, (f, a)) in batch.schema().fields().iter().zip(batch.columns()).enumerate() {
+        for (j, (f, a)) in batch
+            .schema()
+            .fields()
+            .iter()
+            .zip(batch.columns())
+            .enumerate()
+        {
             if out.len() <= j {
                 out.push((f.name().clone(), Vec::new()));
             }
@@ -646,7 +652,9 @@ fn leftovers(dir: &Path) -> Vec<PathBuf> {
     };
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
-        if name.starts_with(".gearc-staging-") || name.ends_with(".partial") || name.ends_with(".f64")
+        if name.starts_with(".gearc-staging-")
+            || name.ends_with(".partial")
+            || name.ends_with(".f64")
         {
             found.push(e.path());
         } else if e.path().is_dir() {
@@ -711,7 +719,11 @@ fn a_run_streamed_to_disk_writes_the_same_files_as_one_held_in_memory() {
         p
     };
     assert_eq!(plots(&held), plots(&streamed));
-    assert!(leftovers(&streamed).is_empty(), "{:?}", leftovers(&streamed));
+    assert!(
+        leftovers(&streamed).is_empty(),
+        "{:?}",
+        leftovers(&streamed)
+    );
 }
 
 /// Sends SIGINT to a child, as Ctrl-C in its terminal would.
@@ -741,8 +753,7 @@ fn wait_at_most(child: &mut std::process::Child, limit: Duration) -> std::proces
 /// Rows of `outputs.csv` in `dir`, and the number summary.json's settings call for.
 fn rows_and_expected(dir: &Path) -> (usize, usize) {
     let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     let expected = (s["t_end"].as_f64().unwrap() * s["rate"].as_f64().unwrap()).round() as usize;
     let rows = std::fs::read_to_string(dir.join("outputs.csv"))
         .unwrap()
@@ -758,14 +769,46 @@ fn ctrl_c_during_a_rerun_leaves_the_old_set_whole_and_exits_130() {
     let out = dir.path().join("run");
     let o = out.to_str().unwrap();
     let spur = spur();
-    let first = gearc(&["simulate", &spur, "--t-end", "0.05s", "-q", "--no-plots", "-o", o]);
+    let first = gearc(&[
+        "simulate",
+        &spur,
+        "--t-end",
+        "0.05s",
+        "-q",
+        "--no-plots",
+        "-o",
+        o,
+    ]);
     assert_eq!(first.status.code(), Some(0), "{}", text(&first.stderr));
-    let names = ["outputs.csv", "outputs.arrow", "outputs.parquet", "summary.json"];
-    let old: Vec<Vec<u8>> = names.iter().map(|n| std::fs::read(out.join(n)).unwrap()).collect();
+    let names = [
+        "outputs.csv",
+        "outputs.arrow",
+        "outputs.parquet",
+        "summary.json",
+    ];
+    let old: Vec<Vec<u8>> = names
+        .iter()
+        .map(|n| std::fs::read(out.join(n)).unwrap())
+        .collect();
     let mut stopped = 0;
     // Ctrl-C while the model loads, while it integrates (held and streamed), and late.
-    for (delay, stream) in [(150, false), (400, true), (700, false), (1200, true), (2000, false)] {
-        let mut args = vec!["simulate", &spur, "--t-end", "20s", "-q", "--no-plots", "-o", o];
+    for (delay, stream) in [
+        (150, false),
+        (400, true),
+        (700, false),
+        (1200, true),
+        (2000, false),
+    ] {
+        let mut args = vec![
+            "simulate",
+            &spur,
+            "--t-end",
+            "20s",
+            "-q",
+            "--no-plots",
+            "-o",
+            o,
+        ];
         if stream {
             args.extend(["--stream-above", "1KiB"]);
         }
@@ -780,7 +823,11 @@ fn ctrl_c_during_a_rerun_leaves_the_old_set_whole_and_exits_130() {
         let status = wait_at_most(&mut child, Duration::from_secs(10));
         let mut err = String::new();
         std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
-        assert!(leftovers(&out).is_empty(), "after {delay} ms: {:?}", leftovers(&out));
+        assert!(
+            leftovers(&out).is_empty(),
+            "after {delay} ms: {:?}",
+            leftovers(&out)
+        );
         match status.code() {
             Some(130) => {
                 stopped += 1;
@@ -801,7 +848,10 @@ fn ctrl_c_during_a_rerun_leaves_the_old_set_whole_and_exits_130() {
             other => panic!("after {delay} ms: exit {other:?}: {err}"),
         }
     }
-    assert!(stopped >= 4, "only {stopped} of 5 runs were stopped by Ctrl-C");
+    assert!(
+        stopped >= 4,
+        "only {stopped} of 5 runs were stopped by Ctrl-C"
+    );
     // The old set is still one set: its summary describes its files.
     let (rows, expected) = rows_and_expected(&out);
     assert_eq!(rows, expected);
@@ -829,8 +879,18 @@ fn ctrl_c_in_a_sweep_keeps_whole_rows_and_a_resume_matches_an_uninterrupted_swee
     let spur = spur();
     let args = |out: &Path| -> Vec<String> {
         [
-            "sweep", &spur, "--param", "torque=10:10:120", "--t-end", "0.1s", "--rate", "5kHz",
-            "--jobs", "2", "-q", "-o",
+            "sweep",
+            &spur,
+            "--param",
+            "torque=10:10:120",
+            "--t-end",
+            "0.1s",
+            "--rate",
+            "5kHz",
+            "--jobs",
+            "2",
+            "-q",
+            "-o",
         ]
         .iter()
         .map(|s| s.to_string())
@@ -857,7 +917,10 @@ fn ctrl_c_in_a_sweep_keeps_whole_rows_and_a_resume_matches_an_uninterrupted_swee
         let status = wait_at_most(&mut child, Duration::from_secs(10));
         let mut err = String::new();
         std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
-        assert!(matches!(status.code(), Some(130) | Some(0)), "{status:?}: {err}");
+        assert!(
+            matches!(status.code(), Some(130) | Some(0)),
+            "{status:?}: {err}"
+        );
         if status.code() == Some(130) {
             stopped += 1;
             assert!(err.contains("re-run the same command"), "{err}");
@@ -873,7 +936,10 @@ fn ctrl_c_in_a_sweep_keeps_whole_rows_and_a_resume_matches_an_uninterrupted_swee
             );
         }
     }
-    assert!(stopped >= 2, "only {stopped} of 3 sweeps were stopped by Ctrl-C");
+    assert!(
+        stopped >= 2,
+        "only {stopped} of 3 sweeps were stopped by Ctrl-C"
+    );
     let o = bin().args(args(&out)).output().unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
     assert_eq!(ok_rows(&out), want);

@@ -321,8 +321,7 @@ pub fn write_series(dir: &Path, r: &SimResult) -> Result<(), String> {
 /// rows at a time from the spool (the CSV byte for byte the same).
 fn write_spooled_series(dir: &Path, spool: &SampleSpool) -> Result<(), String> {
     let header = spool.columns();
-    write_csv_chunks(dir.join("outputs.csv"), header, spool.chunks())
-        .map_err(|e| e.to_string())?;
+    write_csv_chunks(dir.join("outputs.csv"), header, spool.chunks()).map_err(|e| e.to_string())?;
     write_arrow_ipc_chunks(dir.join("outputs.arrow"), header, spool.chunks())
         .map_err(|e| e.to_string())?;
     write_series_parquet_chunks(
@@ -420,7 +419,9 @@ fn write_plots(dir: &Path, run: &crate::pipeline::Run) -> Result<(), String> {
 
 /// Samples the run kept (in memory or streamed).
 fn sample_rows(run: &crate::pipeline::Run) -> usize {
-    run.spool.as_ref().map_or(run.result.t.len(), SampleSpool::rows)
+    run.spool
+        .as_ref()
+        .map_or(run.result.t.len(), SampleSpool::rows)
 }
 
 /// The time of the run's last sample, s (0 when it has none).
@@ -623,7 +624,9 @@ pub fn run(a: &SimulateArgs) -> Outcome {
             &staging.path().join(SPOOL_FILE),
             progress,
         ),
-        None => crate::pipeline::execute_with_noise(prepared, &sim, limit, noise.as_ref(), progress),
+        None => {
+            crate::pipeline::execute_with_noise(prepared, &sim, limit, noise.as_ref(), progress)
+        }
     };
     let mut run = match executed {
         Ok(r) => r,

@@ -305,8 +305,7 @@ pub fn run(a: &SweepArgs) -> Outcome {
     let report = Reporter { json: a.json };
     // Installed first, so that Ctrl-C while the plan is checked stops cleanly too.
     let stop = super::interrupt::flag();
-    let mut plan = match shard_of(a.shard.as_deref()).and_then(|sh| plan_of(model, &a.grid, sh))
-    {
+    let mut plan = match shard_of(a.shard.as_deref()).and_then(|sh| plan_of(model, &a.grid, sh)) {
         Ok(p) => p,
         Err(e) => return fail_with(&e, report),
     };

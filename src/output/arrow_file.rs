@@ -35,7 +35,11 @@ pub(super) fn series_batch(path: &Path, columns: &[Column]) -> Result<RecordBatc
     batch_of(path, schema, columns)
 }
 
-fn batch_of(path: &Path, schema: SchemaRef, columns: &[Column]) -> Result<RecordBatch, OutputError> {
+fn batch_of(
+    path: &Path,
+    schema: SchemaRef,
+    columns: &[Column],
+) -> Result<RecordBatch, OutputError> {
     let arrays: Vec<ArrayRef> = columns
         .iter()
         .map(|c| Arc::new(Float64Array::from(c.values.clone())) as ArrayRef)

@@ -9,8 +9,8 @@ use std::fs::File;
 use std::path::Path;
 
 use arrow_array::RecordBatch;
-use arrow_schema::SchemaRef;
 use arrow_ipc::writer::FileWriter;
+use arrow_schema::SchemaRef;
 use parquet::arrow::ArrowWriter;
 use parquet::basic::Compression;
 use parquet::file::properties::WriterProperties;
@@ -46,7 +46,12 @@ pub(super) fn write_ipc_batches(
 
 /// Writes `batch` to `path` as a Parquet file (snappy), atomically.
 pub(super) fn write_parquet(path: &Path, batch: &RecordBatch) -> Result<(), OutputError> {
-    write_parquet_batches(path, &batch.schema(), std::iter::once(Ok(batch.clone())), None)
+    write_parquet_batches(
+        path,
+        &batch.schema(),
+        std::iter::once(Ok(batch.clone())),
+        None,
+    )
 }
 
 /// Writes `batches` (of `schema`) to `path` as one Parquet file (snappy), atomically;

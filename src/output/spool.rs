@@ -137,7 +137,11 @@ impl SampleSpool {
             .map_err(io_error(&self.path))
     }
 
-    fn read_at(&self, column: usize, rows: std::ops::Range<usize>) -> Result<Vec<f64>, OutputError> {
+    fn read_at(
+        &self,
+        column: usize,
+        rows: std::ops::Range<usize>,
+    ) -> Result<Vec<f64>, OutputError> {
         let mut bytes = vec![0u8; rows.len() * VALUE_BYTES];
         let mut f = &self.file;
         f.seek(SeekFrom::Start(self.offset(column, rows.start)))
@@ -162,7 +166,10 @@ impl SampleSpool {
     /// Replaces column `column` by `values` (as many as there are rows).
     pub fn write_column(&mut self, column: usize, values: &[f64]) -> Result<(), OutputError> {
         let rows = values.len().min(self.flushed);
-        let bytes: Vec<u8> = values[..rows].iter().flat_map(|v| v.to_le_bytes()).collect();
+        let bytes: Vec<u8> = values[..rows]
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect();
         self.write_at(self.offset(column, 0), &bytes)
     }
 
@@ -181,7 +188,11 @@ impl SampleSpool {
                 .iter()
                 .enumerate()
                 .map(|(j, (name, unit))| {
-                    Ok(Column::new(name.clone(), unit.clone(), self.read_at(j, r0..r1)?))
+                    Ok(Column::new(
+                        name.clone(),
+                        unit.clone(),
+                        self.read_at(j, r0..r1)?,
+                    ))
                 })
                 .collect()
         })
@@ -239,8 +250,7 @@ mod tests {
     fn a_row_past_the_room_reserved_is_an_error() {
         let dir = tempfile::tempdir().unwrap();
         let mut s =
-            SampleSpool::create(&dir.path().join("s"), vec![("t".into(), "s".into())], 2)
-                .unwrap();
+            SampleSpool::create(&dir.path().join("s"), vec![("t".into(), "s".into())], 2).unwrap();
         assert!(s.push(&[0.0]) && s.push(&[1.0]));
         assert!(!s.push(&[2.0]));
         assert!(s.finish().is_err());

@@ -15,8 +15,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 pub use budget::{Estimate, TooLarge, DEFAULT_SIZE_LIMIT, DEFAULT_STREAM_ABOVE};
-pub use streamed::{execute_streamed, streams};
 pub use settings::{RunSettings, SettingsError};
+pub use streamed::{execute_streamed, streams};
 
 /// A model loaded and assembled.
 pub struct Prepared {

@@ -420,7 +420,6 @@ fn simulate_into(
                 model,
                 breakpoints,
                 opts,
-                &y0,
                 &mut result,
                 &mut progress,
                 sink,
@@ -452,7 +451,6 @@ fn simulate_into(
                 model,
                 breakpoints,
                 opts,
-                &y0,
                 &mut result,
                 &mut progress,
                 sink,
@@ -698,11 +696,13 @@ fn integrate<I: Integrator>(
     model: &CompiledModel,
     breakpoints: &[f64],
     opts: &SimOptions,
-    y0: &[f64],
     result: &mut SimResult,
     progress: &mut impl FnMut(f64),
     mut sink: Option<SampleSink>,
 ) {
+    // The run starts from the initial state the caller recorded.
+    let y0 = result.initial_state.clone();
+    let y0 = y0.as_slice();
     let n_samples = (opts.t_end * opts.rate).round() as usize;
     let sample_time = |k: usize| (k as f64 / opts.rate).min(opts.t_end);
     let mut out = vec![0.0; result.outputs.len()];
