@@ -18,8 +18,14 @@ pub const DEFAULT_SIZE_LIMIT: f64 = 4.0 * 1024.0 * 1024.0 * 1024.0;
 pub const DEFAULT_STREAM_ABOVE: f64 = 256.0 * 1024.0 * 1024.0;
 
 /// Columns of samples a streamed run holds at once: time and one output, and the
-/// spectrum's work on it (a windowed copy and its complex transform).
-const STREAMED_COLUMNS_IN_MEMORY: f64 = 6.0;
+/// summary's work on that output (spectra, condition indicators), as measured: a
+/// streamed run of 2,000,001 samples peaked at 15 columns' worth over the process's
+/// 18 MB, the chunk buffers included.
+const STREAMED_COLUMNS_IN_MEMORY: f64 = 16.0;
+
+/// Bytes a streamed run holds for the chunks of rows it writes the files from (a chunk,
+/// its record batch and a Parquet row group of about 16 MiB each).
+const STREAMED_CHUNK_BYTES: f64 = 64.0 * 1024.0 * 1024.0;
 
 /// Bytes a value takes in memory.
 const VALUE_BYTES: f64 = 8.0;
@@ -137,7 +143,8 @@ impl Estimate {
     /// few columns at a time, files for the outputs plus the samples' spool beside them.
     pub fn streamed(&self) -> Estimate {
         Estimate {
-            memory: (self.breakpoints + self.samples * STREAMED_COLUMNS_IN_MEMORY) * VALUE_BYTES,
+            memory: (self.breakpoints + self.samples * STREAMED_COLUMNS_IN_MEMORY) * VALUE_BYTES
+                + STREAMED_CHUNK_BYTES,
             files: self.files + self.sample_memory(),
             ..self.clone()
         }
@@ -178,10 +185,10 @@ mod tests {
 
     #[test]
     fn a_streamed_run_needs_disk_rather_than_memory() {
-        let held = Estimate::of_table(sample_count(100.0, 1e6), 9);
+        let held = Estimate::of_table(sample_count(100.0, 1e6), 40);
         let streamed = held.streamed();
         assert!(held.sample_memory() > DEFAULT_STREAM_ABOVE);
-        assert!(streamed.memory < held.memory / 1.4);
+        assert!(streamed.memory < held.memory / 2.0);
         assert!(streamed.files > held.files);
         assert!(streamed.check(DEFAULT_SIZE_LIMIT).is_err());
         assert!(streamed.check(streamed.files).is_ok());
