@@ -342,6 +342,19 @@ fn a_full_disk_leaves_the_old_outputs_whole_and_exits_3() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     assert!(names.iter().all(|n| !n.contains("staging")), "{names:?}");
+
+    // Streamed, the samples themselves do not fit: the same exit, the same old set.
+    longer.extend(["--stream-above", "1KiB"]);
+    let o = with_file_limit(16, &longer).unwrap();
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("streamed to disk") && err.contains("left as it was"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(out.join("summary.json")).unwrap(), before);
+    assert_eq!(std::fs::read(out.join("outputs.csv")).unwrap(), csv_before);
+    assert!(leftovers(&out).is_empty(), "{:?}", leftovers(&out));
 }
 
 #[test]

@@ -630,6 +630,13 @@ pub fn run(a: &SimulateArgs) -> Outcome {
     };
     let mut run = match executed {
         Ok(r) => r,
+        Err(e @ crate::pipeline::PipelineError::Spool(_)) => {
+            let text = format!(
+                "{e}  {} is left as it was before this run\n",
+                out_dir.display()
+            );
+            return report.fail(&e.located(), &text, Outcome::OutputFailed);
+        }
         Err(e) => return report.fail_pipeline(&e),
     };
     if let Some(pb) = pb {
