@@ -897,7 +897,7 @@ fn ctrl_c_in_a_sweep_keeps_whole_rows_and_a_resume_matches_an_uninterrupted_swee
             "--param",
             "torque=10:10:120",
             "--t-end",
-            "0.1s",
+            "0.4s",
             "--rate",
             "5kHz",
             "--jobs",
@@ -918,7 +918,7 @@ fn ctrl_c_in_a_sweep_keeps_whole_rows_and_a_resume_matches_an_uninterrupted_swee
 
     let out = dir.path().join("interrupted");
     let mut stopped = 0;
-    for delay in [300, 600, 900] {
+    for delay in [300, 700, 1100] {
         let mut child = bin()
             .args(args(&out))
             .stdout(Stdio::null())
