@@ -837,6 +837,14 @@ mod tests {
     use clap::CommandFactory;
 
     #[test]
+    fn the_typed_defaults_are_the_pipeline_limits() {
+        use super::{quantity, SIZE_LIMIT_ARG, STREAM_ABOVE_ARG};
+        use crate::pipeline::{DEFAULT_SIZE_LIMIT, DEFAULT_STREAM_ABOVE};
+        assert_eq!(quantity::bytes(SIZE_LIMIT_ARG), Ok(DEFAULT_SIZE_LIMIT));
+        assert_eq!(quantity::bytes(STREAM_ABOVE_ARG), Ok(DEFAULT_STREAM_ABOVE));
+    }
+
+    #[test]
     fn help_states_the_default_tolerances() {
         let mut cli = super::super::Cli::command();
         let help = cli
