@@ -3,9 +3,8 @@
 //! command line, the spectrum marking every stage's mesh lines and sidebands.
 
 use super::quantity;
-use crate::analysis::{OutputSummary, Summary};
+use crate::analysis::OutputSummary;
 use crate::plot::{SpectrumMarks, SpectrumScale};
-use crate::simulate::SimResult;
 use clap::Args;
 use std::path::Path;
 
@@ -96,50 +95,41 @@ pub fn file_stem(name: &str) -> String {
     }
 }
 
-/// Writes `plots/<output>_time` and `plots/<output>_spectrum` (PNG and SVG) for every
-/// output of the run.
-pub fn write_plots(
-    dir: &Path,
-    r: &SimResult,
-    summary: &Summary,
+/// Writes `plots/<stem>_time`, `_spectrum` and (when the record holds a revolution of
+/// its first stage's frame) `_tsa`, PNG and SVG, for one output `x` sampled at `t`.
+pub fn plot_output(
+    plots: &Path,
+    (name, unit): &(String, String),
+    t: &[f64],
+    x: &[f64],
+    s: &OutputSummary,
+    rate: f64,
     opts: &PlotOptions,
 ) -> Result<(), String> {
-    let plots = dir.join("plots");
-    std::fs::create_dir_all(&plots).map_err(|e| format!("{}: {e}", plots.display()))?;
-    let (t, range) = windowed_time(&r.t, opts.window);
-    for (((name, unit), x), s) in r.outputs.iter().zip(&r.columns).zip(&summary.outputs) {
-        let stem = file_stem(name);
-        let window_note = opts
-            .window
-            .map(|(a, b)| format!(", {a} s to {b} s"))
-            .unwrap_or_default();
-        crate::plot::plot_time_series(
-            &plots.join(format!("{stem}_time")),
-            &format!("{name}: {}{window_note}", opts.context),
-            t,
-            &[(name.as_str(), unit.as_str(), &x[range.clone()])],
-        )
-        .map_err(|e| format!("plot of {name}: {e}"))?;
-        spectrum_plot(
-            &plots.join(format!("{stem}_spectrum")),
-            x,
-            unit,
-            s,
-            summary.rate,
-            opts,
-        )
-        .map_err(|e| format!("spectrum plot of {name}: {e}"))?;
-        tsa_plot(
-            &plots.join(format!("{stem}_tsa")),
-            x,
-            unit,
-            s,
-            summary.rate,
-            opts,
-        )
-        .map_err(|e| format!("TSA plot of {name}: {e}"))?;
-    }
-    Ok(())
+    let stem = file_stem(name);
+    let (tw, range) = windowed_time(t, opts.window);
+    let window_note = opts
+        .window
+        .map(|(a, b)| format!(", {a} s to {b} s"))
+        .unwrap_or_default();
+    crate::plot::plot_time_series(
+        &plots.join(format!("{stem}_time")),
+        &format!("{name}: {}{window_note}", opts.context),
+        tw,
+        &[(name.as_str(), unit.as_str(), &x[range])],
+    )
+    .map_err(|e| format!("plot of {name}: {e}"))?;
+    spectrum_plot(
+        &plots.join(format!("{stem}_spectrum")),
+        x,
+        unit,
+        s,
+        rate,
+        opts,
+    )
+    .map_err(|e| format!("spectrum plot of {name}: {e}"))?;
+    tsa_plot(&plots.join(format!("{stem}_tsa")), x, unit, s, rate, opts)
+        .map_err(|e| format!("TSA plot of {name}: {e}"))
 }
 
 /// The time-synchronous average of one output over its first stage's frame revolutions,
