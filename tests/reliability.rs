@@ -263,14 +263,16 @@ fn fifos_devices_and_folders_are_refused_as_models_and_tables() {
 
 #[test]
 fn a_closed_or_full_stdout_ends_with_a_message_and_exit_3() {
-    let mut child = bin()
+    // The reader is gone before gearc starts, like `| head -1` after its line (closing
+    // it after the spawn would race with a fast child's write).
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let o = bin()
         .args(["check", "models/uofa_stage2.gear", "--json"])
-        .stdout(Stdio::piped())
+        .stdout(writer)
         .stderr(Stdio::piped())
-        .spawn()
+        .output()
         .unwrap();
-    drop(child.stdout.take()); // the reader goes away, like `| head -1` does
-    let o = child.wait_with_output().unwrap();
     let err = text(&o.stderr);
     assert_eq!(o.status.code(), Some(3), "{err}");
     assert!(

@@ -257,7 +257,8 @@ pub fn plot_spectrum(
                 "Amplitude [dB re {} {unit}], {window} window",
                 tick_label(reference * factor, reference * factor)
             );
-            (label, (DB_FLOOR, 10.0))
+            let lowest = points.iter().map(|p| p.1).fold(0.0, f64::min);
+            (label, ((lowest - 5.0).max(DB_FLOOR), 5.0))
         }
     };
     let inside = |f: &f64| f.is_finite() && *f >= 0.0 && *f <= f_max;

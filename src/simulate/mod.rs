@@ -689,6 +689,36 @@ impl Integrator for DaeIntegrator<'_> {
     }
 }
 
+/// Switches the contacts whose gap crossed zero at `t` (open <-> closed), counting the
+/// events; a contact that switched more than `opts.chatter_events` times within
+/// `opts.chatter_window` is released to its direct (smooth) law instead.
+fn switch_contacts(
+    modes: &mut [u8],
+    events: &[crate::solver::RootEvent],
+    history: &mut [VecDeque<f64>],
+    t: f64,
+    opts: &SimOptions,
+    stats: &mut RunStats,
+) {
+    for e in events {
+        if modes[e.index] == MODE_DIRECT {
+            continue;
+        }
+        modes[e.index] = u8::from(e.rising);
+        stats.contact_events += 1;
+        let h = &mut history[e.index];
+        h.push_back(t);
+        while h.front().is_some_and(|&t0| t - t0 > opts.chatter_window) {
+            h.pop_front();
+        }
+        if h.len() > opts.chatter_events {
+            modes[e.index] = MODE_DIRECT;
+            stats.chatter_releases += 1;
+            h.clear();
+        }
+    }
+}
+
 /// The integration loop shared by both integrators: outputs at the sample times, stop
 /// times at breakpoints, contact events, the chattering guard.
 fn integrate<I: Integrator>(
@@ -799,25 +829,14 @@ fn integrate<I: Integrator>(
                 }
             }
             StepKind::Root(events) => {
-                let window = opts.chatter_window;
-                let ms = solver.modes_mut();
-                for e in events {
-                    if ms[e.index] == MODE_DIRECT {
-                        continue;
-                    }
-                    ms[e.index] = u8::from(e.rising);
-                    result.stats.contact_events += 1;
-                    let h = &mut history[e.index];
-                    h.push_back(t);
-                    while h.front().is_some_and(|&t0| t - t0 > window) {
-                        h.pop_front();
-                    }
-                    if h.len() > opts.chatter_events {
-                        ms[e.index] = MODE_DIRECT;
-                        result.stats.chatter_releases += 1;
-                        h.clear();
-                    }
-                }
+                switch_contacts(
+                    solver.modes_mut(),
+                    &events,
+                    &mut history,
+                    t,
+                    opts,
+                    &mut result.stats,
+                );
                 restart = true;
             }
         }
