@@ -153,7 +153,12 @@ def test_sweep_returns_the_table_and_resumes(tmp_path):
     assert frame.attrs["units"]["x_signal.rms"] == "m"
     arrow = check_results_table(out / "results.arrow", feather.read_table)
     parquet = check_results_table(out / "results.parquet", pq.read_table)
-    assert parquet.equals(arrow)
+    # The same table in both formats. The gear condition indicators are NaN here (a
+    # record shorter than one carrier revolution), and NaN != NaN for Table.equals, so
+    # the values are compared with NaN positions matching.
+    assert parquet.schema.equals(arrow.schema)
+    pd.testing.assert_frame_equal(parquet.to_pandas(), arrow.to_pandas())
+    assert parquet.column("x_signal.fm4").to_pandas().isna().all()
     again = gearc.sweep(MODEL, params={"crack": [0, 0.5]}, cases=[1], t_end=T_END, out=out)
     assert again.attrs["sweep"]["skipped"] == 2 and again.attrs["sweep"]["completed"] == 0
     pd.testing.assert_frame_equal(again, frame)
