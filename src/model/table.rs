@@ -68,14 +68,10 @@ impl Table {
         Ok(Self { period, x, y })
     }
 
-    /// Position reduced into [0, period).
+    /// Position reduced into [0, period): bit for bit the reduction by `rem_euclid`
+    /// (see [`wrap`]), without its libm `fmod` call for the positions a run meets.
     fn wrap(&self, pos: f64) -> f64 {
-        let p = pos.rem_euclid(self.period);
-        if p >= self.period {
-            0.0
-        } else {
-            p
-        }
+        wrap(pos, self.period)
     }
 
     /// Index i of the segment [x[i], x[i+1]] holding the wrapped position; at a jump the
@@ -213,6 +209,55 @@ impl Table {
     }
 }
 
+/// Largest quotient `pos / period` reduced without `fmod`: the period count k then has at
+/// most 26 bits, so its products with the 26- and 27-bit halves of the period are exact.
+const SPLIT_QUOTIENT_LIMIT: f64 = 33_554_432.0; // 2^25
+
+/// `pos` reduced into [0, period) (`period` positive and finite): `pos.rem_euclid(period)`,
+/// or 0 where that rounds up to `period`, computed without `fmod` where possible and with
+/// exactly the same result (`fmod` is exact, and so is every path here).
+///
+/// For 0 <= pos < period the remainder is pos itself; for period <= pos < 2 period it is
+/// pos - period, exact by Sterbenz's lemma. Above, with k = floor(pos / period) (off by at
+/// most one from the true quotient when pos / period < 2^25, and corrected below), the
+/// period is split into y_hi (its top 26 significant bits) and y_lo = period - y_hi
+/// (exact, at most 27 bits, y_lo < 2^-25 y_hi); k y_hi and k y_lo are then exact, pos -
+/// k y_hi is exact by Sterbenz's lemma (k y_hi <= pos <= 2 k y_hi for the true k >= 2),
+/// and (pos - k y_hi) - k y_lo rounds once to the true remainder, which is representable
+/// (the remainder fmod returns exactly), so it is that remainder. A k one too large or too
+/// small gives a result below 0 or at least `period` and is corrected once. Negative
+/// positions, quotients from 2^25 and subnormal periods take `rem_euclid` itself.
+fn wrap(pos: f64, period: f64) -> f64 {
+    if (0.0..period).contains(&pos) {
+        return pos;
+    }
+    if pos >= period && pos < 2.0 * period {
+        return pos - period;
+    }
+    let quotient = pos / period;
+    if pos > 0.0 && quotient < SPLIT_QUOTIENT_LIMIT && period.is_normal() {
+        let hi = f64::from_bits(period.to_bits() & !((1u64 << 27) - 1));
+        let lo = period - hi;
+        let remainder = |k: f64| (pos - k * hi) - k * lo;
+        // pos >= 2 period here, so the true quotient is at least 2.
+        let k = ((quotient as u32).max(2)) as f64;
+        let r = remainder(k);
+        return if r < 0.0 {
+            remainder(k - 1.0)
+        } else if r >= period {
+            remainder(k + 1.0)
+        } else {
+            r
+        };
+    }
+    let p = pos.rem_euclid(period);
+    if p >= period {
+        0.0
+    } else {
+        p
+    }
+}
+
 fn lerp(x0: f64, y0: f64, x1: f64, y1: f64, p: f64) -> (f64, f64) {
     if x1 <= x0 {
         return (y1, 0.0);
@@ -224,6 +269,97 @@ fn lerp(x0: f64, y0: f64, x1: f64, y1: f64, p: f64) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    /// The reduction `wrap` must reproduce bit for bit.
+    fn wrap_by_fmod(pos: f64, period: f64) -> f64 {
+        let p = pos.rem_euclid(period);
+        if p >= period {
+            0.0
+        } else {
+            p
+        }
+    }
+
+    fn assert_wraps_like_fmod(pos: f64, period: f64) {
+        let (fast, reference) = (wrap(pos, period), wrap_by_fmod(pos, period));
+        assert!(
+            fast.to_bits() == reference.to_bits() || (fast.is_nan() && reference.is_nan()),
+            "wrap({pos:e}, {period:e}) = {fast:e}, rem_euclid gives {reference:e}"
+        );
+    }
+
+    /// Periods of every kind: tooth cycles (1), turns of a gear (whole numbers), decimals
+    /// without an exact binary form, and arbitrary positive normal numbers.
+    fn periods() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            Just(1.0),
+            (1u32..200).prop_map(f64::from),
+            prop::sample::select(vec![0.1, 0.3, 1.0 / 3.0, 2.0 * std::f64::consts::PI, 28.7]),
+            1e-6f64..1e6,
+            (f64::MIN_POSITIVE..f64::MAX),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(20_000))]
+
+        #[test]
+        fn wrap_equals_rem_euclid_anywhere(period in periods(), q in -1e3f64..1e9, frac in 0.0f64..1.0) {
+            assert_wraps_like_fmod(q * period, period);
+            assert_wraps_like_fmod((q.floor() + frac) * period, period);
+        }
+
+        /// Positions within a few ulps of a multiple of the period, where the quotient's
+        /// rounding puts k off by one.
+        #[test]
+        fn wrap_equals_rem_euclid_next_to_multiples(period in periods(), k in 0u64..(1 << 26), ulps in -6i32..=6) {
+            let mut pos = k as f64 * period;
+            for _ in 0..ulps.unsigned_abs() {
+                pos = if ulps > 0 { pos.next_up() } else { pos.next_down() };
+            }
+            assert_wraps_like_fmod(pos, period);
+        }
+
+        #[test]
+        fn wrap_equals_rem_euclid_for_any_bits(pos_bits in any::<u64>(), period in periods()) {
+            assert_wraps_like_fmod(f64::from_bits(pos_bits), period);
+        }
+    }
+
+    #[test]
+    fn wrap_equals_rem_euclid_at_the_edges() {
+        let specials = [
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            5e-324,
+            f64::MAX,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            -1e-300,
+        ];
+        for period in [1.0, 3.0, 0.1, 1e-300, 5e-324, 1e300, f64::MAX] {
+            for &pos in &specials {
+                assert_wraps_like_fmod(pos, period);
+            }
+            for k in [1.0, 2.0, 3.0, 4.0, 33_554_431.0, 33_554_432.0, 33_554_433.0] {
+                let mut pos = k * period;
+                for _ in 0..4 {
+                    assert_wraps_like_fmod(pos, period);
+                    assert_wraps_like_fmod(-pos, period);
+                    pos = pos.next_down();
+                }
+                let mut pos = k * period;
+                for _ in 0..4 {
+                    pos = pos.next_up();
+                    assert_wraps_like_fmod(pos, period);
+                }
+            }
+        }
+    }
 
     fn square() -> Table {
         // 2 on [0, 0.6), 1 on [0.6, 1): a one/two tooth-pair shape.
