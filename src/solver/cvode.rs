@@ -11,8 +11,8 @@ use super::common::{
 };
 use super::structured::{block_mut, StructuredLinearSolver};
 use super::sys::{
-    dense_data_mut, flag_error, guard, view, view_mut, Context, DenseLinearSolver, IntegratorMem,
-    NVec, UserBox, UserData,
+    dense_data_mut, flag_error, guard, view, view_mut, Context, DenseLinearSolver, ErrorWeights,
+    IntegratorMem, NVec, UserBox, UserData,
 };
 
 /// An explicit ODE system `y' = f(t, y)` with optional Jacobian and roots.
@@ -178,6 +178,7 @@ unsafe extern "C" fn root_fn<S: OdeSystem>(
         n,
         nroots,
         failure,
+        ..
     } = unsafe { &mut *(data as *mut UserData<S>) };
     let (n, nroots) = (*n, *nroots);
     guard(failure, CallbackKind::Roots, t, || {
@@ -187,6 +188,62 @@ unsafe extern "C" fn root_fn<S: OdeSystem>(
             .roots(t, y, g)
             .map_err(|e| e.at(CallbackKind::Roots, t))?;
         check_finite(CallbackKind::Roots, t, g)
+    })
+}
+
+/// CVODE's error weights w_i = 1 / (rtol |y_i| + atol_i), in one pass over y. CVODE's own
+/// weights (`cvEwtSetSS`, `cvEwtSetSV`), recomputed after every step, take four vector
+/// operations (|y|, the scaling, the sum, the inverse) with the same arithmetic per
+/// element, so these weights are the same bits. Registered only when every atol_i > 0,
+/// where CVODE's own version checks nothing more either.
+unsafe extern "C" fn error_weights_fn<S: OdeSystem>(
+    y: ffi::N_Vector,
+    ewt: ffi::N_Vector,
+    data: *mut c_void,
+) -> c_int {
+    // SAFETY: `data` is our `UserData<S>` (CVODE passes the user data to the error-weight
+    // function), only read here, during a call made through `&mut Cvode`.
+    let user = unsafe { &*(data as *const UserData<S>) };
+    let Some(weights) = &user.error_weights else {
+        return -1;
+    };
+    let n = user.n;
+    // SAFETY: `y` and `ewt` are distinct length-n serial vectors.
+    let (y, ewt) = unsafe { (view(y, n), view_mut(ewt, n)) };
+    for ((w, &yi), &atol) in ewt.iter_mut().zip(y).zip(&weights.atol) {
+        *w = 1.0 / (weights.rtol * yi.abs() + atol);
+    }
+    0
+}
+
+/// How CVODE's per-step vector work is done; both choices give the same bits.
+#[derive(Clone, Copy, Debug)]
+struct VectorWork {
+    /// Fused and vector-array `N_Vector` operations ([`NVec::enable_fused_ops`]).
+    fused_ops: bool,
+    /// Error weights in one pass ([`error_weights_fn`]) where the tolerances allow.
+    one_pass_weights: bool,
+}
+
+impl VectorWork {
+    /// What every solver uses.
+    const FEWEST_PASSES: VectorWork = VectorWork {
+        fused_ops: true,
+        one_pass_weights: true,
+    };
+}
+
+/// The tolerances for [`error_weights_fn`], or `None` (CVODE's own weights) when an
+/// absolute tolerance is zero: CVODE then checks for non-positive weights and says so in
+/// its error message.
+fn error_weights(opts: &SolverOptions, n: usize) -> Option<ErrorWeights> {
+    let atol = match &opts.atol {
+        Tolerance::Scalar(a) => vec![*a; n],
+        Tolerance::PerState(v) => v.clone(),
+    };
+    atol.iter().all(|&a| a > 0.0).then_some(ErrorWeights {
+        rtol: opts.rtol,
+        atol,
     })
 }
 
@@ -287,6 +344,18 @@ fn check_setup(
 impl<S: OdeSystem> Cvode<S> {
     /// Set up CVODE (BDF, Newton, dense LU) for `system` from `y0` at `t0`.
     pub fn new(system: S, t0: f64, y0: &[f64], opts: &SolverOptions) -> Result<Self, SolverError> {
+        Self::with_vector_work(system, t0, y0, opts, VectorWork::FEWEST_PASSES)
+    }
+
+    /// As [`Cvode::new`], choosing how CVODE's vector work is done (the tests compare
+    /// both ways).
+    fn with_vector_work(
+        system: S,
+        t0: f64,
+        y0: &[f64],
+        opts: &SolverOptions,
+        work: VectorWork,
+    ) -> Result<Self, SolverError> {
         let n = system.size();
         if n == 0 || y0.len() != n {
             return Err(SolverError::InvalidInput(format!(
@@ -297,7 +366,10 @@ impl<S: OdeSystem> Cvode<S> {
         opts.validate(n)?;
         let nroots = system.num_roots();
         let ctx = Context::new()?;
-        let y = NVec::from_slice(&ctx, y0)?;
+        let mut y = NVec::from_slice(&ctx, y0)?;
+        if work.fused_ops {
+            y.enable_fused_ops()?;
+        }
         // SAFETY: valid context.
         let raw = unsafe { ffi::CVodeCreate(ffi::CV_BDF, ctx.raw()) };
         let mem = IntegratorMem::new(raw, ffi::CVodeFree, "CVODE memory")?;
@@ -311,6 +383,7 @@ impl<S: OdeSystem> Cvode<S> {
             n,
             nroots,
             failure: None,
+            error_weights: error_weights(opts, n).filter(|_| work.one_pass_weights),
         });
         let solver = Cvode {
             mem,
@@ -333,15 +406,22 @@ impl<S: OdeSystem> Cvode<S> {
         set("CVodeSetUserData", unsafe {
             ffi::CVodeSetUserData(mem, self.user.as_user_data())
         })?;
-        match &opts.atol {
-            Tolerance::Scalar(a) => set("CVodeSStolerances", unsafe {
-                ffi::CVodeSStolerances(mem, opts.rtol, *a)
-            })?,
-            Tolerance::PerState(v) => {
-                let atol = NVec::from_slice(&self.ctx, v)?;
-                set("CVodeSVtolerances", unsafe {
-                    ffi::CVodeSVtolerances(mem, opts.rtol, atol.raw())
-                })?
+        if self.user.get().error_weights.is_some() {
+            // The error weights' data is the user data (set above).
+            set("CVodeWFtolerances", unsafe {
+                ffi::CVodeWFtolerances(mem, Some(error_weights_fn::<S>))
+            })?;
+        } else {
+            match &opts.atol {
+                Tolerance::Scalar(a) => set("CVodeSStolerances", unsafe {
+                    ffi::CVodeSStolerances(mem, opts.rtol, *a)
+                })?,
+                Tolerance::PerState(v) => {
+                    let atol = NVec::from_slice(&self.ctx, v)?;
+                    set("CVodeSVtolerances", unsafe {
+                        ffi::CVodeSVtolerances(mem, opts.rtol, atol.raw())
+                    })?
+                }
             }
         }
         if let Some(h) = opts.max_step {
@@ -541,5 +621,115 @@ impl<S: OdeSystem> Cvode<S> {
     /// call [`Cvode::reinit`] if that makes the solution discontinuous).
     pub fn system_mut(&mut self) -> &mut S {
         &mut self.user.get_mut().system
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Robertson kinetics (stiff; components of very different sizes, so the error
+    /// weights differ per state), with its analytic Jacobian.
+    struct Roberts;
+
+    impl OdeSystem for Roberts {
+        fn size(&self) -> usize {
+            3
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], ydot: &mut [f64]) -> Result<(), CallbackError> {
+            ydot[0] = -0.04 * y[0] + 1e4 * y[1] * y[2];
+            ydot[2] = 3e7 * y[1] * y[1];
+            ydot[1] = -ydot[0] - ydot[2];
+            Ok(())
+        }
+        fn has_jacobian(&self) -> bool {
+            true
+        }
+        fn jacobian(
+            &mut self,
+            _t: f64,
+            y: &[f64],
+            _fy: &[f64],
+            jac: &mut DenseMut<'_>,
+        ) -> Result<(), CallbackError> {
+            jac.set(0, 0, -0.04);
+            jac.set(0, 1, 1e4 * y[2]);
+            jac.set(0, 2, 1e4 * y[1]);
+            jac.set(2, 1, 6e7 * y[1]);
+            jac.set(1, 0, 0.04);
+            jac.set(1, 1, -1e4 * y[2] - 6e7 * y[1]);
+            jac.set(1, 2, -1e4 * y[1]);
+            Ok(())
+        }
+    }
+
+    /// Every output (interpolated at 200 times, some of them stop times that cut a step short),
+    /// the step statistics and the error weights of a Robertson run, as bits.
+    fn roberts_run(atol: Tolerance, work: VectorWork) -> (Vec<u64>, Stats, Vec<u64>) {
+        let opts = SolverOptions {
+            rtol: 1e-6,
+            atol,
+            ..SolverOptions::default()
+        };
+        let mut cv = Cvode::with_vector_work(Roberts, 0.0, &[1.0, 0.0, 0.0], &opts, work).unwrap();
+        let mut bits = Vec::new();
+        for k in 1..=200 {
+            let t = 1e-3 * 1.07f64.powi(k);
+            if k % 25 == 0 && t > cv.stats().current_time {
+                cv.set_stop_time(t).unwrap();
+            }
+            let step = cv.step_to(t).unwrap();
+            bits.push(step.t.to_bits());
+            bits.extend(cv.state().iter().map(|v| v.to_bits()));
+        }
+        let ewt = NVec::from_slice(&cv.ctx, &[0.0; 3]).unwrap();
+        // SAFETY: valid memory and a vector of the system's length.
+        let flag = unsafe { ffi::CVodeGetErrWeights(cv.mem.raw(), ewt.raw()) };
+        assert_eq!(flag, 0);
+        let weights = ewt.as_slice().iter().map(|v| v.to_bits()).collect();
+        (bits, cv.stats(), weights)
+    }
+
+    #[test]
+    fn fused_operations_and_one_pass_weights_change_no_bit() {
+        let plain = VectorWork {
+            fused_ops: false,
+            one_pass_weights: false,
+        };
+        for atol in [
+            Tolerance::Scalar(1e-10),
+            Tolerance::PerState(vec![1e-8, 1e-14, 1e-6]),
+        ] {
+            let reference = roberts_run(atol.clone(), plain);
+            assert!(reference.1.steps > 100, "{:?}", reference.1);
+            for work in [
+                VectorWork::FEWEST_PASSES,
+                VectorWork {
+                    fused_ops: true,
+                    one_pass_weights: false,
+                },
+                VectorWork {
+                    fused_ops: false,
+                    one_pass_weights: true,
+                },
+            ] {
+                let run = roberts_run(atol.clone(), work);
+                assert!(run.0 == reference.0, "{work:?}, {atol:?}: outputs differ");
+                assert_eq!(run.1, reference.1, "{work:?}, {atol:?}");
+                assert_eq!(run.2, reference.2, "{work:?}, {atol:?}: error weights");
+            }
+        }
+    }
+
+    #[test]
+    fn one_pass_weights_only_with_positive_absolute_tolerances() {
+        let opts = |atol| SolverOptions {
+            atol,
+            ..SolverOptions::default()
+        };
+        let w = error_weights(&opts(Tolerance::Scalar(1e-9)), 3).unwrap();
+        assert_eq!((w.rtol, w.atol), (1e-6, vec![1e-9; 3]));
+        assert!(error_weights(&opts(Tolerance::Scalar(0.0)), 3).is_none());
+        assert!(error_weights(&opts(Tolerance::PerState(vec![1e-9, 0.0])), 2).is_none());
     }
 }

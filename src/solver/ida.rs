@@ -134,6 +134,7 @@ unsafe extern "C" fn root_fn<S: DaeSystem>(
         n,
         nroots,
         failure,
+        ..
     } = unsafe { &mut *(data as *mut UserData<S>) };
     let (n, nroots) = (*n, *nroots);
     guard(failure, CallbackKind::Roots, t, || {
@@ -249,6 +250,7 @@ impl<S: DaeSystem> Ida<S> {
             n,
             nroots,
             failure: None,
+            error_weights: None,
         });
         let solver = Ida {
             mem,

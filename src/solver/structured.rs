@@ -585,9 +585,14 @@ unsafe extern "C" fn ls_solve(
     let (b, x) = unsafe { (view(b, 2 * n), view_mut(x, 2 * n)) };
     let (bq, bv) = b.split_at(n);
     let (alpha, beta) = (f.alpha, f.beta);
-    // rhs = beta b_v - alpha A_q b_q
-    for (r, &v) in f.rhs.iter_mut().zip(bv) {
-        *r = beta * v;
+    // rhs = beta b_v - alpha A_q b_q. CVODE's Newton matrix I - gamma J has beta = 1:
+    // multiplying and dividing by it are exact, so they are skipped.
+    if beta == 1.0 {
+        f.rhs.copy_from_slice(bv);
+    } else {
+        for (r, &v) in f.rhs.iter_mut().zip(bv) {
+            *r = beta * v;
+        }
     }
     match &m.pattern {
         None => {
@@ -647,8 +652,14 @@ unsafe extern "C" fn ls_solve(
     };
     let (xq, xv) = x.split_at_mut(n);
     xv.copy_from_slice(xv_solved);
-    for ((q, &b), &v) in xq.iter_mut().zip(bq).zip(xv.iter()) {
-        *q = (b - alpha * v) / beta;
+    if beta == 1.0 {
+        for ((q, &b), &v) in xq.iter_mut().zip(bq).zip(xv.iter()) {
+            *q = b - alpha * v;
+        }
+    } else {
+        for ((q, &b), &v) in xq.iter_mut().zip(bq).zip(xv.iter()) {
+            *q = (b - alpha * v) / beta;
+        }
     }
     f.last_flag = 0;
     0
@@ -822,8 +833,20 @@ mod tests {
     use crate::alloc_count::allocations;
 
     /// Solves (I - gamma J) x = b through the SUNDIALS ops, with the blocks stored dense
-    /// or over `pattern`, and checks the residual against the explicit 2n x 2n matrix.
+    /// or over `pattern`, and checks the residual against the explicit 2n x 2n matrix;
+    /// then the same for c (I - gamma J) + I (beta = 1 + c, not CVODE's beta = 1).
     fn check_reduced_solve(n: usize, aq: &[f64], av: &[f64], pattern: Option<&SparsityPattern>) {
+        check_reduced_solve_scaled(n, aq, av, pattern, None);
+        check_reduced_solve_scaled(n, aq, av, pattern, Some(0.6));
+    }
+
+    fn check_reduced_solve_scaled(
+        n: usize,
+        aq: &[f64],
+        av: &[f64],
+        pattern: Option<&SparsityPattern>,
+        rescale: Option<f64>,
+    ) {
         let ctx = Context::new().unwrap();
         let ls = StructuredLinearSolver::new(&ctx, n, pattern).unwrap();
         let expected = if pattern.is_some() {
@@ -858,22 +881,27 @@ mod tests {
             assert_eq!(mat_copy(m, saved), 0);
             assert_eq!(mat_copy(saved, m), 0);
             assert_eq!(mat_scaleaddi(-gamma, m), 0);
+            if let Some(c) = rescale {
+                assert_eq!(mat_scaleaddi(c, m), 0);
+            }
             assert_eq!(ls_setup(ls.solver(), m), 0);
             assert_eq!(ls_solve(ls.solver(), m, xv.raw(), bv.raw(), 0.0), 0);
             mat_destroy(saved);
         }
         let x = xv.as_slice();
-        // Full matrix I - gamma [[0, I], [aq, av]] times x.
+        // scale (I - gamma [[0, I], [aq, av]]) + shift I times x: (1, 0) as CVODE forms it,
+        // (c, 1) after the rescale.
+        let (scale, shift) = rescale.map_or((1.0, 0.0), |c| (c, 1.0));
         for r in 0..2 * n {
-            let mut s = x[r];
-            for c in 0..2 * n {
-                let j = match (r < n, c < n) {
+            let mut s = (scale + shift) * x[r];
+            for col in 0..2 * n {
+                let j = match (r < n, col < n) {
                     (true, true) => 0.0,
-                    (true, false) => f64::from(u8::from(c - n == r)),
-                    (false, true) => aq[(r - n) + n * c],
-                    (false, false) => av[(r - n) + n * (c - n)],
+                    (true, false) => f64::from(u8::from(col - n == r)),
+                    (false, true) => aq[(r - n) + n * col],
+                    (false, false) => av[(r - n) + n * (col - n)],
                 };
-                s -= gamma * j * x[c];
+                s -= scale * gamma * j * x[col];
             }
             assert!((s - b[r]).abs() < 1e-11, "row {r}: {s} vs {}", b[r]);
         }

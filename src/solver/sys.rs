@@ -130,6 +130,21 @@ impl NVec {
         Ok(v)
     }
 
+    /// Turn on the serial vector's fused and vector-array operations
+    /// (`N_VEnableFusedOps_Serial`), which vectors cloned from this one inherit: CVODE then
+    /// updates its whole history array in one call (`N_VScaleAddMulti` after each step,
+    /// `N_VScaleVectorArray` at a step-size change) instead of one `N_VLinearSum` or
+    /// `N_VScale` call per history vector. Each element gets the same operations in the same
+    /// order (`y += a x`, `x *= c`), so results are unchanged.
+    pub(super) fn enable_fused_ops(&mut self) -> Result<(), SolverError> {
+        // SAFETY: a valid serial vector we own.
+        let code = unsafe { ffi::N_VEnableFusedOps_Serial(self.raw, 1) };
+        if code != 0 {
+            return Err(SolverError::Allocation("N_Vector fused operations"));
+        }
+        Ok(())
+    }
+
     /// The raw vector, for SUNDIALS calls.
     pub(super) fn raw(&self) -> ffi::N_Vector {
         self.raw
@@ -375,6 +390,17 @@ pub(super) struct UserData<S> {
     pub(super) nroots: usize,
     /// The first failure recorded by a callback since the last solver call.
     pub(super) failure: Option<SolverError>,
+    /// The tolerances of CVODE's error-weight callback, when it has one.
+    pub(super) error_weights: Option<ErrorWeights>,
+}
+
+/// The tolerances behind CVODE's error weights w_i = 1 / (rtol |y_i| + atol_i), for an
+/// error-weight callback that computes them in one pass over y.
+pub(super) struct ErrorWeights {
+    /// Relative tolerance.
+    pub(super) rtol: f64,
+    /// Absolute tolerance per state (all positive).
+    pub(super) atol: Vec<f64>,
 }
 
 /// Turn a negative SUNDIALS flag into an error: a recorded callback failure
