@@ -124,3 +124,65 @@ fn compile_work_per_coordinate_does_not_grow() {
         );
     }
 }
+
+/// The thesis model at another crack level changes tables and nothing else (the cracked
+/// sun meshes' tables become one revolution long), so a
+/// sweep's compile cache reuses the first compile (a third of a short run's time), and a
+/// run on the reused code equals a run on a fresh compile bit for bit.
+#[test]
+fn crack_levels_share_one_compile_and_run_bit_identically() {
+    use gearc::compile::{CacheUse, CompileCache};
+    use gearc::simulate::SimOptions;
+    let model = root().join("models/uofa_stage2.gear");
+    let at = |crack: &str, case: &str| LoadOptions {
+        sets: vec![("crack".into(), crack.into())],
+        case: Some(case.into()),
+    };
+    let cache = CompileCache::new();
+    let (_, first) = cache.compile(
+        prepare(&model, &at("0", "3")).unwrap().system,
+        Backend::Native,
+    );
+    assert_eq!(first, CacheUse::Compiled);
+    let (_, other_crack) = cache.compile(
+        prepare(&model, &at("0.35", "3")).unwrap().system,
+        Backend::Native,
+    );
+    assert_eq!(
+        other_crack,
+        CacheUse::Reused,
+        "a crack level changes only a table"
+    );
+    let (_, other_case) = cache.compile(
+        prepare(&model, &at("0.35", "1")).unwrap().system,
+        Backend::Native,
+    );
+    assert_eq!(
+        other_case,
+        CacheUse::Compiled,
+        "a case changes the clearances"
+    );
+
+    let sim = SimOptions {
+        t_end: 0.01,
+        ..SimOptions::default()
+    };
+    let run = |cached: bool| {
+        let p = prepare(&model, &at("0.5", "3")).unwrap();
+        let limit = gearc::pipeline::DEFAULT_SIZE_LIMIT;
+        let r = if cached {
+            gearc::pipeline::execute_cached(p, &sim, limit, None, &cache, |_| {})
+        } else {
+            gearc::pipeline::execute(p, &sim, limit, |_| {})
+        };
+        r.unwrap().result
+    };
+    let (reused, fresh) = (run(true), run(false));
+    assert_eq!(cache.len(), 2, "the 50 % run reused the case-3 compile");
+    assert_eq!(reused.stats.solver.steps, fresh.stats.solver.steps);
+    assert_eq!(reused.columns.len(), fresh.columns.len());
+    for (a, b) in reused.columns.iter().zip(&fresh.columns) {
+        let bits = |c: &Vec<f64>| c.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(a), bits(b));
+    }
+}

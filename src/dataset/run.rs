@@ -6,6 +6,7 @@
 
 use super::plan::{Plan, Sample};
 use super::table::{write_parquet, Column, Table};
+use crate::compile::CompileCache;
 use crate::mesh_stiffness::StiffnessCache;
 use crate::output::{FolderLock, LockError};
 use crate::signal::{Noise, NoiseLevel};
@@ -209,7 +210,7 @@ fn part_path(dir: &Path, index: usize) -> PathBuf {
 fn run_sample(
     opts: &DatasetOptions,
     checked: &Checked,
-    cache: &StiffnessCache,
+    (cache, compiled): (&StiffnessCache, &CompileCache),
     s: &Sample,
 ) -> Part {
     let noise = opts.noise.map(|(level, band)| Noise {
@@ -220,11 +221,12 @@ fn run_sample(
     let lo = load_options(opts, Some(s));
     let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         crate::pipeline::prepare_with(&opts.model, &lo, cache).and_then(|p| {
-            crate::pipeline::execute_with_noise(
+            crate::pipeline::execute_cached(
                 p,
                 &opts.sim,
                 opts.size_limit,
                 noise.as_ref(),
+                compiled,
                 |_| {},
             )
         })
@@ -299,6 +301,7 @@ pub fn run_dataset(opts: &DatasetOptions, dir: &Path) -> Result<DatasetReport, D
         e => io(e),
     })?;
     let cache = StiffnessCache::new();
+    let compiled = CompileCache::new();
     let checked = check(opts, &cache)?;
     let model_bytes =
         std::fs::read(&opts.model).map_err(|e| io(format!("{}: {e}", opts.model.display())))?;
@@ -344,7 +347,7 @@ pub fn run_dataset(opts: &DatasetOptions, dir: &Path) -> Result<DatasetReport, D
         .map_err(io)?;
     let written: Result<(), DatasetError> = pool.install(|| {
         pending.par_iter().try_for_each(|s| {
-            let part = run_sample(opts, &checked, &cache, s);
+            let part = run_sample(opts, &checked, (&cache, &compiled), s);
             let text = serde_json::to_vec(&part).map_err(io)?;
             write_atomic(&part_path(dir, s.index), &text)?;
             if let Some(b) = &bar {

@@ -277,8 +277,34 @@ pub fn execute_with_noise(
     noise: Option<&crate::signal::Noise>,
     progress: impl FnMut(f64),
 ) -> Result<Run, PipelineError> {
+    execute_inner(p, sim, size_limit, noise, None, progress)
+}
+
+/// [`execute_with_noise`] taking the compiled model from `cache` when an earlier run
+/// compiled the same equations (a sweep's or a regression's points that change only
+/// tables, such as the crack level): the same code with this run's tables, so the
+/// results are those of a fresh compile, bit for bit.
+pub fn execute_cached(
+    p: Prepared,
+    sim: &crate::simulate::SimOptions,
+    size_limit: f64,
+    noise: Option<&crate::signal::Noise>,
+    cache: &crate::compile::CompileCache,
+    progress: impl FnMut(f64),
+) -> Result<Run, PipelineError> {
+    execute_inner(p, sim, size_limit, noise, Some(cache), progress)
+}
+
+fn execute_inner(
+    p: Prepared,
+    sim: &crate::simulate::SimOptions,
+    size_limit: f64,
+    noise: Option<&crate::signal::Noise>,
+    cache: Option<&crate::compile::CompileCache>,
+    progress: impl FnMut(f64),
+) -> Result<Run, PipelineError> {
     Estimate::of_run(&p.system, sim).check(size_limit)?;
-    let started = Started::new(p, sim);
+    let started = Started::new(p, sim, cache);
     let mut result =
         crate::simulate::simulate(&started.compiled, &started.breakpoints, sim, progress);
     if let Some(noise) = noise {
@@ -307,15 +333,23 @@ struct Started {
 }
 
 impl Started {
-    /// Compiles `p` and finds its stop times up to `sim.t_end`.
-    fn new(p: Prepared, sim: &crate::simulate::SimOptions) -> Started {
+    /// Compiles `p` (or takes its compiled equations from `cache`) and finds its stop
+    /// times up to `sim.t_end`.
+    fn new(
+        p: Prepared,
+        sim: &crate::simulate::SimOptions,
+        cache: Option<&crate::compile::CompileCache>,
+    ) -> Started {
         let t0 = Instant::now();
         let mesh_freqs = crate::analysis::distinct_frequencies(
             p.system.mesh_kinematics.iter().map(|k| k.frequency),
         );
         let meshes = crate::analysis::mesh_frequencies(&p.model, &p.system.mesh_kinematics);
         let breakpoints = p.system.breakpoints(sim.t_end);
-        let compiled = crate::compile::CompiledModel::with_backend(p.system, sim.backend);
+        let compiled = match cache {
+            Some(cache) => cache.compile(p.system, sim.backend).0,
+            None => crate::compile::CompiledModel::with_backend(p.system, sim.backend),
+        };
         Started {
             model: p.model,
             compiled,

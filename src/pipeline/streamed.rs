@@ -29,7 +29,7 @@ pub fn execute_streamed(
     Estimate::of_run(&p.system, sim)
         .streamed()
         .check(size_limit)?;
-    let started = Started::new(p, sim);
+    let started = Started::new(p, sim, None);
     let mut columns = vec![("time".to_string(), "s".to_string())];
     columns.extend(started.compiled.outputs.iter().cloned());
     let capacity = (sim.t_end * sim.rate).round() as usize + 1;

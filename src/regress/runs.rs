@@ -300,13 +300,15 @@ pub(crate) fn execute(
         .num_threads(jobs)
         .build()
         .map_err(|e| RegressError::Report(format!("cannot start the run pool: {e}")))?;
-    // One stiffness cache for every run: a crack level computes its table once.
+    // One stiffness cache for every run: a crack level computes its table once; and one
+    // compile cache: the runs of a case that differ only in tables share their code.
     let cache = crate::mesh_stiffness::StiffnessCache::new();
+    let compiled = crate::compile::CompileCache::new();
     pool.install(|| {
         plan.keys
             .par_iter()
             .map(|key| {
-                let m = one(model, key, plan, &key_sim(sim, key)?, &cache)?;
+                let m = one(model, key, plan, &key_sim(sim, key)?, (&cache, &compiled))?;
                 progress(&format!(
                     "case {} {}: {:.1} s{}",
                     key.case.as_deref().unwrap_or("(default)"),
@@ -452,7 +454,10 @@ fn one(
     key: &RunKey,
     plan: &Plan,
     sim: &SimOptions,
-    cache: &crate::mesh_stiffness::StiffnessCache,
+    (cache, compiled): (
+        &crate::mesh_stiffness::StiffnessCache,
+        &crate::compile::CompileCache,
+    ),
 ) -> Result<RunMetrics, RegressError> {
     let load = LoadOptions {
         sets: key
@@ -464,7 +469,10 @@ fn one(
         case: key.case.clone(),
     };
     let run = crate::pipeline::prepare_with(model, &load, cache)
-        .and_then(|p| crate::pipeline::execute(p, sim, crate::pipeline::DEFAULT_SIZE_LIMIT, |_| {}))
+        .and_then(|p| {
+            let limit = crate::pipeline::DEFAULT_SIZE_LIMIT;
+            crate::pipeline::execute_cached(p, sim, limit, None, compiled, |_| {})
+        })
         .map_err(|e| RegressError::Model(e.to_string()))?;
     let bad = |e: String| RegressError::Model(format!("error: {e}\n"));
     let values = plan

@@ -66,6 +66,9 @@ pub struct Plan {
     pub case_docs: std::collections::BTreeMap<String, String>,
     /// The stiffness tables computed so far, shared by the plan's loads and every run.
     pub stiffness: std::sync::Arc<crate::mesh_stiffness::StiffnessCache>,
+    /// The compiled models so far: the runs of one case that differ only in tables (a
+    /// crack level) share one compile.
+    pub compiled: std::sync::Arc<crate::compile::CompileCache>,
 }
 
 /// Whether a failed load is the sweep's own fault (a case or a parameter name the model
@@ -242,5 +245,6 @@ pub fn plan(req: &SweepRequest) -> Result<Plan, SweepError> {
             .filter_map(|c| Some((c.name.clone(), c.doc.clone()?)))
             .collect(),
         stiffness,
+        compiled: Default::default(),
     })
 }

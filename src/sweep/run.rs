@@ -187,8 +187,16 @@ fn run_one(plan: &Plan, spec: &RunSpec, opts: &SweepOptions, dir: &Path) -> Opti
     };
     let started = std::time::Instant::now();
     let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        crate::pipeline::prepare_with(&plan.model, &lo, &plan.stiffness)
-            .and_then(|p| crate::pipeline::execute(p, &plan.sim, opts.size_limit, |_| {}))
+        crate::pipeline::prepare_with(&plan.model, &lo, &plan.stiffness).and_then(|p| {
+            crate::pipeline::execute_cached(
+                p,
+                &plan.sim,
+                opts.size_limit,
+                None,
+                &plan.compiled,
+                |_| {},
+            )
+        })
     }));
     let mut notes: Vec<String> = Vec::new();
     let ok = match run {

@@ -104,6 +104,11 @@ impl Graph {
         self.nodes[id.0 as usize]
     }
 
+    /// Every node, in id order (what a compiled model's cache compares).
+    pub fn nodes(&self) -> &[Node] {
+        &self.nodes
+    }
+
     /// Number of distinct nodes.
     pub fn len(&self) -> usize {
         self.nodes.len()
