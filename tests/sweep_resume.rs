@@ -184,3 +184,23 @@ fn a_table_is_continued_only_with_its_own_settings() {
     let after = std::fs::read_to_string(out.join("results.csv")).unwrap();
     assert_eq!(before, after, "the table is left as it was");
 }
+
+#[test]
+fn a_sweep_without_cases_names_the_default_case_in_its_legends() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let thesis = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/uofa_stage2.gear");
+    let status = gearc()
+        .args(["sweep", thesis.to_str().unwrap(), "--param", "crack=0,0.5"])
+        .args(["--t-end", "0.02s", "--outputs", "x_signal", "-q", "-o"])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let svg = std::fs::read_to_string(out.join("trends/x_signal_rms.svg")).unwrap();
+    assert!(
+        svg.contains("default case 1 (no clearance)"),
+        "the legend names the default case"
+    );
+    assert!(!svg.contains(">runs<"));
+}

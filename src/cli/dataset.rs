@@ -81,14 +81,7 @@ fn options(a: &DatasetArgs) -> Result<DatasetOptions, String> {
     if a.samples == 0 {
         return Err("--samples must be at least 1".into());
     }
-    let cases = match &a.cases {
-        None => Vec::new(),
-        Some(c) => c
-            .split(',')
-            .map(|s| s.trim().to_string())
-            .filter(|s| !s.is_empty())
-            .collect(),
-    };
+    let cases = super::name_list(a.cases.as_deref());
     let settings = RunSettings {
         t_end: Some(quantity::time(&a.record).map_err(|e| format!("--record: {e}"))?),
         rate: a.rate.as_deref().map(quantity::frequency).transpose()?,
@@ -120,16 +113,7 @@ fn options(a: &DatasetArgs) -> Result<DatasetOptions, String> {
         },
         sim,
         noise,
-        signals: a
-            .signals
-            .as_deref()
-            .map(|s| {
-                s.split(',')
-                    .map(|x| x.trim().to_string())
-                    .filter(|x| !x.is_empty())
-                    .collect()
-            })
-            .unwrap_or_default(),
+        signals: super::name_list(a.signals.as_deref()),
         shard: a.shard.as_deref().map(parse_shard).transpose()?,
         jobs,
         size_limit: DEFAULT_SIZE_LIMIT,

@@ -55,6 +55,18 @@ impl From<Outcome> for ExitCode {
     }
 }
 
+/// The names of a comma-separated option (`--outputs x,y`, `--signals a, b`), trimmed,
+/// empty items dropped; none when the option is absent.
+fn name_list(s: Option<&str>) -> Vec<String> {
+    s.map(|s| {
+        s.split(',')
+            .map(|x| x.trim().to_string())
+            .filter(|x| !x.is_empty())
+            .collect()
+    })
+    .unwrap_or_default()
+}
+
 /// Writes `text` to stdout and flushes it; a closed or full stdout (a broken pipe, as in
 /// `gearc check m.gear --json | head -1`, or a full disk) is reported on stderr and
 /// becomes [`Outcome::OutputFailed`] instead of a panic.

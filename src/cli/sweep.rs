@@ -197,16 +197,7 @@ pub(super) fn plan_of(
         None => vec![None],
     };
     let settings = a.settings.run_settings().map_err(SweepError::Argument)?;
-    let outputs: Vec<String> = a
-        .outputs
-        .as_deref()
-        .map(|s| {
-            s.split(',')
-                .map(|x| x.trim().to_string())
-                .filter(|x| !x.is_empty())
-                .collect()
-        })
-        .unwrap_or_default();
+    let outputs = super::name_list(a.outputs.as_deref());
     plan(&SweepRequest {
         model,
         cases: &cases,

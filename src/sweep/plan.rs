@@ -64,6 +64,8 @@ pub struct Plan {
     pub trend_outputs: Vec<String>,
     /// Each declared case's doc string, by case name, for the trend legends.
     pub case_docs: std::collections::BTreeMap<String, String>,
+    /// The case a run without `--cases` gets (the model's default case), for its legend.
+    pub default_case: Option<String>,
     /// The stiffness tables computed so far, shared by the plan's loads and every run.
     pub stiffness: std::sync::Arc<crate::mesh_stiffness::StiffnessCache>,
     /// The compiled models so far: the runs of one case that differ only in tables (a
@@ -244,6 +246,7 @@ pub fn plan(req: &SweepRequest) -> Result<Plan, SweepError> {
             .iter()
             .filter_map(|c| Some((c.name.clone(), c.doc.clone()?)))
             .collect(),
+        default_case: base_model.case.clone(),
         stiffness,
         compiled: Default::default(),
     })

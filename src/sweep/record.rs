@@ -35,6 +35,10 @@ pub struct SweepRecord {
     /// written before it existed).
     #[serde(default)]
     pub case_docs: BTreeMap<String, String>,
+    /// The case of the runs without a case column value (the model's default case, when
+    /// the sweep names no cases), for the legends.
+    #[serde(default)]
+    pub default_case: Option<String>,
 }
 
 impl SweepRecord {

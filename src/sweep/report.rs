@@ -123,7 +123,10 @@ fn write_trends(
             let case = match r.get("case") {
                 Some(Value::Text(c)) if !c.is_empty() => case_label(c),
                 Some(Value::Number(c)) => case_label(&c.to_string()),
-                _ => "runs".to_string(),
+                _ => match &record.default_case {
+                    Some(c) => format!("default {}", case_label(c)),
+                    None => "runs".to_string(),
+                },
             };
             lines.entry(case).or_default().push((x, y));
         }

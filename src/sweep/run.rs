@@ -131,6 +131,7 @@ pub fn record_of(plan: &Plan) -> SweepRecord {
         trend_axis: plan.axes.first().map(|a| a.name.clone()),
         trend_outputs: plan.trend_outputs.clone(),
         case_docs: plan.case_docs.clone(),
+        default_case: plan.default_case.clone(),
     }
 }
 
